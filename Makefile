@@ -1,0 +1,73 @@
+# classhil top-level build. Two commands matter to a user: `make run` and `make test`.
+# Each part of the repository adds its own targets in mk/<part>.mk (included below) by
+# appending to TEST_TARGETS, BENCH_TARGETS, FIRMWARE_TARGETS and CFFI_MODULES, so parts
+# never edit each other's rules.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+ROOT := $(CURDIR)
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+SETUP_STAMP := $(VENV)/.setup-stamp
+BUILD := $(ROOT)/build
+
+TEST_TARGETS :=
+BENCH_TARGETS :=
+FIRMWARE_TARGETS :=
+FUZZ_LONG_TARGETS :=
+CFFI_MODULES :=
+
+include $(sort $(wildcard mk/*.mk))
+
+.PHONY: help setup system-deps cffi test pytest run bench firmware fuzz clean
+help:
+	@echo "classhil: closed-loop HIL test system for CubeSats"
+	@echo "  make run     set up, then run the CAPSat detumble demo (no hardware needed)"
+	@echo "  make test    set up, then run every test (pytest, C tests, firmware under simavr)"
+	@echo "  make bench   benchmarks with ratios against reference implementations"
+	@echo "  make firmware  build the three Arduino sketches with Debian's AVR toolchain"
+	@echo "  make setup   system packages, .venv, editable host package, cffi modules"
+
+system-deps:
+	@bash scripts/install-system-deps.sh
+
+# The venv is rebuilt only when the package metadata or the package list changes.
+$(SETUP_STAMP): host/pyproject.toml scripts/system-packages.txt scripts/install-system-deps.sh
+	@bash scripts/install-system-deps.sh
+	@test -x $(PY) || python3 -m venv $(VENV)
+	@$(PIP) install -q --disable-pip-version-check -e 'host[dev]'
+	@touch $@
+
+setup: $(SETUP_STAMP) cffi
+
+# Each cffi module is rebuilt when any C source, header or cdef under the folders it reads changes.
+CFFI_INPUTS := $(shell find rt_core/src rt_core/include rt_core/cffi protocol/c firmware/lib \
+                 -type f \( -name '*.c' -o -name '*.h' -o -name '*.cdef' \) 2>/dev/null) host/build_cffi.py
+$(BUILD)/cffi.stamp: $(CFFI_INPUTS) $(SETUP_STAMP) $(CFFI_PREREQS)
+	@mkdir -p $(BUILD)
+	@$(PY) host/build_cffi.py all
+	@touch $@
+cffi: $(BUILD)/cffi.stamp
+
+pytest: setup
+	@$(PY) -m pytest -q
+
+test: setup $(TEST_TARGETS)
+	@$(MAKE) --no-print-directory pytest
+
+bench: setup $(BENCH_TARGETS)
+
+firmware: setup $(FIRMWARE_TARGETS)
+
+fuzz: setup $(FUZZ_LONG_TARGETS)
+
+run: setup
+	@if [ -f examples/capsat_detumble.toml ] && $(PY) -c 'import classhil.cli' 2>/dev/null; then \
+	  $(VENV)/bin/classhil run examples/capsat_detumble.toml --lockstep --out runs/capsat_detumble; \
+	else \
+	  echo "make run: the CAPSat detumble demo (examples/capsat_detumble.toml with the flight-computer"; \
+	  echo "emulator) is not in this checkout yet; see the open host issue. Setup is complete."; \
+	fi
+
+clean:
+	rm -rf $(BUILD) host/classhil/_*.so

@@ -1,0 +1,35 @@
+"""classhil.core: the physics of rt_core, called through cffi (classhil._core).
+
+Nothing here re-derives physics: each submodule wraps C functions and converts numpy arrays.
+Names are loaded lazily from their submodule, so importing classhil.core is cheap.
+"""
+import importlib
+
+_EXPORTS = {
+    # orbit.py: TLE parsing and SGP4/SDP4
+    "Tle": "orbit", "SGP4Error": "orbit",
+    # igrf.py
+    "igrf_geodetic": "igrf", "igrf_geocentric": "igrf",
+    # frames.py / timescales
+    "teme_to_eci": "frames", "eci_to_ecef": "frames", "ecef_to_eci": "frames",
+    "ecef_to_geodetic": "frames", "geodetic_to_ecef": "frames",
+    "ecef_to_spherical": "frames", "spherical_to_ecef": "frames",
+    "lvlh_basis": "frames",
+    # sun.py
+    "sun_eci": "sun", "eclipse_fraction": "sun",
+    # atmosphere.py
+    "density": "atmosphere",
+    # sim.py
+    "Simulation": "sim",
+}
+
+
+def __getattr__(name):
+    mod = _EXPORTS.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'classhil.core' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
