@@ -10,15 +10,21 @@ _EXPORTS = {
     "Tle": "orbit", "SGP4Error": "orbit",
     # igrf.py
     "igrf_geodetic": "igrf", "igrf_geocentric": "igrf",
+    "igrf_ecef": "igrf", "igrf_eci": "igrf", "igrf_coefficients": "igrf", "igrf_span": "igrf",
     # frames.py / timescales
     "teme_to_eci": "frames", "eci_to_ecef": "frames", "ecef_to_eci": "frames",
     "ecef_to_geodetic": "frames", "geodetic_to_ecef": "frames",
     "ecef_to_spherical": "frames", "spherical_to_ecef": "frames",
     "lvlh_basis": "frames",
+    "teme_to_ecef": "frames", "gcrs_to_itrs_matrix": "frames", "EarthRotation": "frames",
+    "frame_dcm": "frames", "convert_vector": "frames", "convert_rotation": "frames",
+    "jd_from_utc": "timescale", "jd_from_tle_epoch": "timescale", "jd_add_seconds": "timescale",
+    "utc_to_tai": "timescale", "utc_to_tt": "timescale", "utc_to_ut1": "timescale",
+    "tai_minus_utc": "timescale", "decimal_year": "timescale",
     # sun.py
-    "sun_eci": "sun", "eclipse_fraction": "sun",
+    "sun_eci": "sun", "eclipse_fraction": "sun", "SunInterpolator": "sun",
     # atmosphere.py
-    "density": "atmosphere",
+    "density": "atmosphere", "relative_velocity": "atmosphere",
     # sim.py
     "Simulation": "sim",
 }

@@ -1,0 +1,194 @@
+"""Reference frames (rt_core/src/frames.c through cffi): TEME, ECI (GCRS), ECEF (ITRS), WGS-84
+geodetic, spherical LLA (mean radius 6371.2 km), LVLH. Positions in km (velocities km/s) unless the
+name says otherwise; angles in degrees. Arrays of shape (3,) or (N, 3); dates as in timescale."""
+import numpy as np
+
+from .timescale import as_eop, as_jd, as_jds, ffi, lib
+
+__all__ = ["teme_to_eci", "teme_to_ecef", "eci_to_ecef", "ecef_to_eci", "gcrs_to_itrs_matrix",
+           "EarthRotation", "ecef_to_geodetic", "geodetic_to_ecef", "ecef_to_spherical",
+           "spherical_to_ecef", "lvlh_basis", "frame_dcm", "convert_vector", "convert_rotation", "FRAMES"]
+
+
+def _vecs(x, name):
+    a = np.asarray(x, dtype=float)
+    if a.shape == (3,):
+        return a.reshape(1, 3), True
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (3,) or (N, 3), got {a.shape}")
+    return np.ascontiguousarray(a), False
+
+
+def _out(a, single):
+    return a[0] if single else a
+
+
+def _dptr(a):
+    return ffi.cast("double *", ffi.from_buffer(a))
+
+
+def _state_transform(fn, jd_utc, r, v, eop, rname, vname):
+    r2, single = _vecs(r, rname)
+    n = len(r2)
+    v2 = None
+    if v is not None:
+        v2, _ = _vecs(v, vname)
+        if v2.shape != r2.shape:
+            raise ValueError(f"{vname}: shape {v2.shape} does not match {rname} {r2.shape}")
+    jds = as_jds(jd_utc, n)
+    e = as_eop(eop)
+    ro = np.empty_like(r2)
+    vo = np.empty_like(r2) if v2 is not None else None
+    for i in range(n):
+        fn(jds[i], e, _dptr(r2[i]), _dptr(v2[i]) if v2 is not None else ffi.NULL,
+           _dptr(ro[i]), _dptr(vo[i]) if vo is not None else ffi.NULL)
+    if not np.all(np.isfinite(ro)):
+        raise ValueError(f"jd_utc: {jd_utc!r} is outside the dates ERFA accepts")
+    if v is None:
+        return _out(ro, single)
+    return _out(ro, single), _out(vo, single)
+
+
+def teme_to_eci(jd_utc, r_km, v_km_s=None, eop=None):
+    """TEME (SGP4 output) -> ECI (GCRS axes). Returns r, or (r, v) when v is given."""
+    return _state_transform(lib.chl_teme_to_gcrs, jd_utc, r_km, v_km_s, eop, "r_km", "v_km_s")
+
+
+def teme_to_ecef(jd_utc, r_km, v_km_s=None, eop=None):
+    return _state_transform(lib.chl_teme_to_itrs, jd_utc, r_km, v_km_s, eop, "r_km", "v_km_s")
+
+
+def eci_to_ecef(jd_utc, r_km, v_km_s=None, eop=None):
+    """GCRS -> ITRS, full IAU 2006/2000A. Velocity (if given) relative to the rotating Earth."""
+    return _state_transform(lib.chl_gcrs_to_itrs, jd_utc, r_km, v_km_s, eop, "r_km", "v_km_s")
+
+
+def ecef_to_eci(jd_utc, r_km, v_km_s=None, eop=None):
+    return _state_transform(lib.chl_itrs_to_gcrs, jd_utc, r_km, v_km_s, eop, "r_km", "v_km_s")
+
+
+def gcrs_to_itrs_matrix(jd_utc, eop=None):
+    """The full 3x3 matrix R with r_ecef = R r_eci."""
+    R = np.empty((3, 3))
+    lib.chl_gcrs_to_itrs_matrix_full(as_jd(jd_utc), as_eop(eop), ffi.cast("double (*)[3]", ffi.from_buffer(R)))
+    if not np.all(np.isfinite(R)):
+        raise ValueError(f"jd_utc: {jd_utc!r} is outside the dates ERFA accepts")
+    return R
+
+
+class EarthRotation:
+    """The per-step fast GCRS -> ITRS path: slow part cached at an epoch (chl_earth_rot_t)."""
+    REFRESH_S = lib.CHL_EARTH_ROT_REFRESH_S
+
+    def __init__(self, jd_utc, eop=None):
+        self._er = ffi.new("chl_earth_rot_t *")
+        lib.chl_earth_rot_init(self._er, as_jd(jd_utc), as_eop(eop))
+
+    def matrix(self, jd_utc):
+        R = np.empty((3, 3))
+        lib.chl_gcrs_to_itrs_matrix(self._er, as_jd(jd_utc), ffi.cast("double (*)[3]", ffi.from_buffer(R)))
+        return R
+
+
+def ecef_to_geodetic(r_km):
+    """ECEF (km) -> WGS-84 (lat_deg, lon_deg, alt_km); arrays for (N, 3) input."""
+    r2, single = _vecs(r_km, "r_km")
+    out = np.empty((len(r2), 3))
+    lat, lon, h = ffi.new("double *"), ffi.new("double *"), ffi.new("double *")
+    for i, r in enumerate(r2 * 1000.0):
+        lib.chl_ecef_to_geodetic(_dptr(np.ascontiguousarray(r)), lat, lon, h)
+        out[i] = np.degrees(lat[0]), np.degrees(lon[0]), h[0] / 1000.0
+    if not np.all(np.isfinite(out)):
+        raise ValueError("r_km: no geodetic coordinates for this position (at the Earth's centre?)")
+    if single:
+        return float(out[0, 0]), float(out[0, 1]), float(out[0, 2])
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
+def _from_angles(fn, lat_deg, lon_deg, alt_km):
+    lat, lon, alt = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (lat_deg, lon_deg, alt_km)))
+    flat = [a.ravel() for a in (lat, lon, alt)]
+    out = np.empty((flat[0].size, 3))
+    for i in range(flat[0].size):
+        fn(np.radians(flat[0][i]), np.radians(flat[1][i]), flat[2][i] * 1000.0, _dptr(out[i]))
+    return (out / 1000.0).reshape(lat.shape + (3,))
+
+
+def geodetic_to_ecef(lat_deg, lon_deg, alt_km):
+    """WGS-84 geodetic -> ECEF (km); broadcasting over array inputs."""
+    return _from_angles(lib.chl_geodetic_to_ecef, lat_deg, lon_deg, alt_km)
+
+
+def ecef_to_spherical(r_km):
+    """ECEF (km) -> geocentric (lat_deg, lon_deg, alt_km above 6371.2 km), the paper's LLA."""
+    r2, single = _vecs(r_km, "r_km")
+    out = np.empty((len(r2), 3))
+    lat, lon, h = ffi.new("double *"), ffi.new("double *"), ffi.new("double *")
+    for i, r in enumerate(r2 * 1000.0):
+        lib.chl_ecef_to_spherical(_dptr(np.ascontiguousarray(r)), lat, lon, h)
+        out[i] = np.degrees(lat[0]), np.degrees(lon[0]), h[0] / 1000.0
+    if single:
+        return float(out[0, 0]), float(out[0, 1]), float(out[0, 2])
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
+def spherical_to_ecef(lat_deg, lon_deg, alt_km):
+    return _from_angles(lib.chl_spherical_to_ecef, lat_deg, lon_deg, alt_km)
+
+
+def lvlh_basis(r, v):
+    """R_il (3x3) whose columns are the LVLH x, y, z axes in ECI (v_eci = R_il v_lvlh)."""
+    r2, _ = _vecs(r, "r")
+    v2, _ = _vecs(v, "v")
+    if r2.shape != (1, 3) or v2.shape != (1, 3):
+        raise ValueError("lvlh_basis: r and v must each have shape (3,)")
+    R = np.empty((3, 3))
+    st = lib.chl_lvlh_dcm(_dptr(r2[0]), _dptr(v2[0]), ffi.cast("double (*)[3]", ffi.from_buffer(R)))
+    if st != 0:
+        raise ValueError("r, v: the LVLH frame is undefined (r is zero or parallel to v)")
+    return R
+
+
+FRAMES = ("eci", "ecef", "teme", "lvlh")
+
+
+def _dcm_from_eci(frame, jd_utc, r_eci_km, v_eci_km_s, eop):
+    """R_{frame, eci}: frame components = R @ ECI components."""
+    if frame == "eci":
+        return np.eye(3)
+    if frame == "ecef":
+        return gcrs_to_itrs_matrix(jd_utc, eop)
+    if frame == "teme":
+        # TEME -> GCRS is a rotation M; row i of the output is M e_i, so the output is M^T = R_teme,eci.
+        return teme_to_eci(jd_utc, np.eye(3), eop=eop)
+    if frame == "lvlh":
+        if r_eci_km is None or v_eci_km_s is None:
+            raise ValueError("r_eci_km, v_eci_km_s: the LVLH frame needs the orbit state (ECI)")
+        return lvlh_basis(r_eci_km, v_eci_km_s).T
+    raise ValueError(f"frame: unknown frame {frame!r}; expected one of {FRAMES}")
+
+
+def frame_dcm(to_frame, from_frame, jd_utc=None, r_eci_km=None, v_eci_km_s=None, eop=None):
+    """R with v_to = R @ v_from between any two of FRAMES ("eci", "ecef", "teme", "lvlh").
+    ECEF and TEME need the date; LVLH needs the orbit state in ECI (r_eci_km, v_eci_km_s)."""
+    for name, f in (("to_frame", to_frame), ("from_frame", from_frame)):
+        if f not in FRAMES:
+            raise ValueError(f"{name}: unknown frame {f!r}; expected one of {FRAMES}")
+        if f in ("ecef", "teme") and jd_utc is None:
+            raise ValueError(f"jd_utc: the {f.upper()} frame needs a date")
+    a = _dcm_from_eci(to_frame, jd_utc, r_eci_km, v_eci_km_s, eop)
+    b = _dcm_from_eci(from_frame, jd_utc, r_eci_km, v_eci_km_s, eop)
+    return a @ b.T
+
+
+def convert_vector(vec, from_frame, to_frame, jd_utc=None, r_eci_km=None, v_eci_km_s=None, eop=None):
+    """A free vector (direction, field, torque; (3,) or (N, 3)) re-expressed in another frame.
+    Positions of points between ECI and ECEF are the same rotation (both frames are geocentric);
+    velocities need eci_to_ecef / ecef_to_eci, which add the Earth-rotation term."""
+    R = frame_dcm(to_frame, from_frame, jd_utc, r_eci_km, v_eci_km_s, eop)
+    return np.asarray(vec, dtype=float) @ R.T
+
+
+def convert_rotation(R_xb, from_frame, to_frame, jd_utc=None, r_eci_km=None, v_eci_km_s=None, eop=None):
+    """An attitude DCM R_{from, body} (body -> from_frame) as R_{to, body}."""
+    return frame_dcm(to_frame, from_frame, jd_utc, r_eci_km, v_eci_km_s, eop) @ np.asarray(R_xb, dtype=float)

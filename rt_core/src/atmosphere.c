@@ -1,0 +1,115 @@
+/* Atmospheric density models and the co-rotating wind (chl/atmosphere.h).
+ *
+ * Exponential: Vallado, Fundamentals of Astrodynamics and Applications (4th ed.), Table 8-4, as
+ * published (350 km base density 9.518e-12 kg/m^3, the value consistent with its neighbours; some
+ * printings carry the typo 9.158e-12). Below 0 km and above 1000 km the nearest band is extended.
+ *
+ * Harris-Priester: Montenbruck & Gill, Satellite Orbits (2000), section 3.5.2, Table 3.8: the
+ * standard table for MEAN solar activity, 100..1000 km, antapex (min) and apex (max) densities;
+ * bulge apex lagging the Sun by 30 deg in right ascension; rho = rho_m + (rho_M - rho_m) cos^n(psi/2).
+ * The f107 field is not used by this table: solar-activity variants (tables per F10.7) are not
+ * implemented. Below 100 km the model hands over to the exponential table (M&G leave it
+ * undefined); above 1000 km the last layer's scale heights are extended. The bulge is oriented in
+ * GCRS axes rather than true-of-date (a < 0.4 deg difference, far below the model's own accuracy). */
+#include "chl/atmosphere.h"
+
+#include <math.h>
+
+#include "chl/frames.h"
+
+typedef struct {
+    double h_km, rho, H_km;
+} exp_band_t;
+
+static const exp_band_t VALLADO_8_4[] = {
+    {0, 1.225, 7.249},          {25, 3.899e-2, 6.349},     {30, 1.774e-2, 6.682},
+    {40, 3.972e-3, 7.554},      {50, 1.057e-3, 8.382},     {60, 3.206e-4, 7.714},
+    {70, 8.770e-5, 6.549},      {80, 1.905e-5, 5.799},     {90, 3.396e-6, 5.382},
+    {100, 5.297e-7, 5.877},     {110, 9.661e-8, 7.263},    {120, 2.438e-8, 9.473},
+    {130, 8.484e-9, 12.636},    {140, 3.845e-9, 16.149},   {150, 2.070e-9, 22.523},
+    {180, 5.464e-10, 29.740},   {200, 2.789e-10, 37.105},  {250, 7.248e-11, 45.546},
+    {300, 2.418e-11, 53.628},   {350, 9.518e-12, 53.298},  {400, 3.725e-12, 58.515},
+    {450, 1.585e-12, 60.828},   {500, 6.967e-13, 63.822},  {600, 1.454e-13, 71.835},
+    {700, 3.614e-14, 88.667},   {800, 1.170e-14, 124.64},  {900, 5.245e-15, 181.05},
+    {1000, 3.019e-15, 268.00},
+};
+#define N_EXP ((int)(sizeof VALLADO_8_4 / sizeof VALLADO_8_4[0]))
+
+double chl_atm_exponential(double alt_m)
+{
+    double h = alt_m / 1000.0;
+    int i = 0;
+    while (i + 1 < N_EXP && h >= VALLADO_8_4[i + 1].h_km)
+        i++;
+    return VALLADO_8_4[i].rho * exp(-(h - VALLADO_8_4[i].h_km) / VALLADO_8_4[i].H_km);
+}
+
+/* M&G Table 3.8: height (km), minimum and maximum density (g/km^3 = 1e-12 kg/m^3). */
+typedef struct {
+    double h_km, rho_min, rho_max;
+} hp_row_t;
+
+static const hp_row_t HP_MEAN[] = {
+    {100, 497400.0, 497400.0}, {120, 24900.0, 24900.0}, {130, 8377.0, 8710.0},   {140, 3899.0, 4059.0},
+    {150, 2122.0, 2215.0},     {160, 1263.0, 1344.0},   {170, 800.8, 875.8},     {180, 528.3, 601.0},
+    {190, 361.7, 429.7},       {200, 255.7, 316.2},     {210, 183.9, 239.6},     {220, 134.1, 185.3},
+    {230, 99.49, 145.5},       {240, 74.88, 115.7},     {250, 57.09, 93.08},     {260, 44.03, 75.55},
+    {270, 34.30, 61.82},       {280, 26.97, 50.95},     {290, 21.39, 42.26},     {300, 17.08, 35.26},
+    {320, 10.99, 25.11},       {340, 7.214, 18.19},     {360, 4.824, 13.37},     {380, 3.274, 9.955},
+    {400, 2.249, 7.492},       {420, 1.558, 5.684},     {440, 1.091, 4.355},     {460, 0.7701, 3.362},
+    {480, 0.5474, 2.612},      {500, 0.3916, 2.042},    {520, 0.2819, 1.605},    {540, 0.2042, 1.267},
+    {560, 0.1488, 1.005},      {580, 0.1092, 0.7997},   {600, 0.08070, 0.6390},  {620, 0.06012, 0.5123},
+    {640, 0.04519, 0.4121},    {660, 0.03430, 0.3325},  {680, 0.02632, 0.2691},  {700, 0.02043, 0.2185},
+    {720, 0.01607, 0.1779},    {740, 0.01281, 0.1452},  {760, 0.01036, 0.1190},  {780, 0.008496, 0.09776},
+    {800, 0.007069, 0.08059},  {840, 0.004680, 0.05741}, {880, 0.003200, 0.04210}, {920, 0.002210, 0.03130},
+    {960, 0.001560, 0.02360},  {1000, 0.001150, 0.01810},
+};
+#define N_HP ((int)(sizeof HP_MEAN / sizeof HP_MEAN[0]))
+#define HP_LAG_RAD (30.0 * 3.14159265358979323846 / 180.0)
+
+/* Exponential interpolation between rows i and i+1 (M&G eq. 3.99-3.100); extends row N-2..N-1. */
+static double hp_interp(double lo_h, double lo_rho, double hi_h, double hi_rho, double h)
+{
+    double H = (lo_h - hi_h) / log(hi_rho / lo_rho);
+    return lo_rho * exp((lo_h - h) / H);
+}
+
+double chl_atm_harris_priester(const double r_eci_m[3], const double r_sun_eci_m[3], double alt_m,
+                               int n, double f107)
+{
+    (void)f107;   /* the mean-activity table only: see the file comment */
+    double h = alt_m / 1000.0;
+    if (h < HP_MEAN[0].h_km)
+        return chl_atm_exponential(alt_m);
+    int i = 0;
+    while (i + 2 < N_HP && h >= HP_MEAN[i + 1].h_km)
+        i++;
+    const hp_row_t *lo = &HP_MEAN[i], *hi = &HP_MEAN[i + 1];
+    double rho_m = hp_interp(lo->h_km, lo->rho_min, hi->h_km, hi->rho_min, h);
+    double rho_M = hp_interp(lo->h_km, lo->rho_max, hi->h_km, hi->rho_max, h);
+    double w = 0.5;   /* without the geometry: the mean of the two (cos^n(psi/2) = 1/2) */
+    if (r_eci_m && r_sun_eci_m) {
+        double ra = atan2(r_sun_eci_m[1], r_sun_eci_m[0]) + HP_LAG_RAD;
+        double dec = atan2(r_sun_eci_m[2], hypot(r_sun_eci_m[0], r_sun_eci_m[1]));
+        double e_b[3] = {cos(dec) * cos(ra), cos(dec) * sin(ra), sin(dec)};
+        double rn = sqrt(r_eci_m[0] * r_eci_m[0] + r_eci_m[1] * r_eci_m[1] + r_eci_m[2] * r_eci_m[2]);
+        double cos_psi = (r_eci_m[0] * e_b[0] + r_eci_m[1] * e_b[1] + r_eci_m[2] * e_b[2]) / rn;
+        w = pow(fmax(0.0, 0.5 + 0.5 * cos_psi), 0.5 * (n > 0 ? n : 4));
+    }
+    return (rho_m + (rho_M - rho_m) * w) * 1e-12;
+}
+
+double chl_atm_density(const chl_atm_t *a, const double r_eci_m[3], const double r_sun_eci_m[3], double alt_m)
+{
+    if (a && a->model == CHL_ATM_HARRIS_PRIESTER)
+        return chl_atm_harris_priester(r_eci_m, r_sun_eci_m, alt_m, a->hp_n, a->f107);
+    return chl_atm_exponential(alt_m);
+}
+
+void chl_atm_vrel(const double r_eci_m[3], const double v_eci_ms[3], double v_rel_ms[3])
+{
+    double x = r_eci_m[0], y = r_eci_m[1];
+    v_rel_ms[0] = v_eci_ms[0] + CHL_OMEGA_EARTH_RAD_S * y;    /* omega x r = w (-y, x, 0) */
+    v_rel_ms[1] = v_eci_ms[1] - CHL_OMEGA_EARTH_RAD_S * x;
+    v_rel_ms[2] = v_eci_ms[2];
+}
