@@ -1,0 +1,262 @@
+/* libFuzzer target for the CHP streaming decoder (build: clang -fsanitize=fuzzer,address,undefined).
+ *
+ * Input layout: byte 0 picks the mode (bit 7: structured(), else bit 6: raw_mode(), else a byte stream)
+ * and, for streams, the chunk sizes of the block feeder; the rest is the input of the mode.
+ * Checks (abort on violation, which libFuzzer reports as a crash):
+ *  - byte-at-a-time push and block feed in odd chunk sizes give the same results, frame for frame;
+ *  - every accepted frame has a known id, the right length and a CRC that verifies independently;
+ *  - decode + encode of an accepted frame gives a frame that decodes again, to the same header, and
+ *    encoding that once more is byte-identical (pack/unpack are inverse up to NaN canonicalisation);
+ *  - accepted + rejected frames equal the number of non-empty delimited segments of the stream.
+ * Built once with the default CHP_RX_BUF_SIZE and once with a small one (-DCHP_RX_BUF_SIZE=64). */
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "chp.h"
+#include "chp_reencode.h"
+
+#define CHECK(c)                                                          \
+    do {                                                                  \
+        if (!(c)) {                                                       \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #c); \
+            abort();                                                      \
+        }                                                                 \
+    } while (0)
+
+static void check_accepted(const chp_frame_t *f)
+{
+    uint8_t len;
+    uint16_t seed;
+    CHECK(chp_msg_lookup(f->id, &len, &seed) == CHP_OK);
+    CHECK(f->len == len);
+    /* the payload sits right after the 12 header bytes in the decoder buffer, the CRC after it */
+    const uint8_t *raw = f->payload - CHP_HEADER_SIZE;
+    CHECK(raw[0] == f->id && raw[1] == f->len);
+    CHECK(chp_crc16(seed, raw, CHP_HEADER_SIZE + (size_t)len) == chp_get_u16(f->payload + len));
+
+    uint8_t e1[CHP_MAX_FRAME], e2[CHP_MAX_FRAME];
+    int n1 = chp_test_reencode(f, e1, sizeof e1);
+    CHECK(n1 > 0 && n1 <= CHP_MAX_FRAME);
+    chp_decoder_t d;
+    chp_frame_t g;
+    size_t used;
+    chp_decoder_init(&d);
+    CHECK(chp_decoder_feed(&d, e1, (size_t)n1, &used, &g) == CHP_FRAME && used == (size_t)n1);
+    CHECK(g.id == f->id && g.seq == f->seq && g.time_us == f->time_us && g.len == f->len);
+    int n2 = chp_test_reencode(&g, e2, sizeof e2);
+    CHECK(n2 == n1 && memcmp(e1, e2, (size_t)n1) == 0);
+}
+
+typedef struct {
+    int status;
+    uint8_t id;
+    uint16_t seq;
+    uint64_t time_us;
+} result_t;
+
+/* Structured mode: build a valid frame from the fuzz bytes, check it decodes to exactly its payload, then
+ * check that a flipped bit (not creating a 0x00) or a truncation is rejected, once, and never accepted. */
+static void structured(const uint8_t *data, size_t size)
+{
+    uint8_t ids[256], nid = 0, len;
+    for (int id = 1; id < 256; id++)
+        if (chp_msg_lookup((uint8_t)id, NULL, NULL) == CHP_OK)
+            ids[nid++] = (uint8_t)id;
+    if (size < 16)
+        return;
+    uint8_t id = ids[data[0] % nid];
+    uint16_t seq = chp_get_u16(data + 1);
+    uint64_t t = chp_get_u64(data + 3);
+    size_t flip_pos = chp_get_u16(data + 11), trunc = chp_get_u16(data + 13);
+    uint8_t flip_bit = (uint8_t)(1u << (data[15] & 7));
+    data += 16;
+    size -= 16;
+    chp_msg_lookup(id, &len, NULL);
+    uint8_t payload[CHP_MAX_PAYLOAD] = {0};
+    memcpy(payload, data, size < len ? size : len);
+
+    uint8_t e[CHP_MAX_FRAME];
+    int n = chp_encode(id, seq, t, payload, len, e, sizeof e);
+    CHECK(n > 0 && e[n - 1] == 0);
+    for (int i = 0; i < n - 1; i++)
+        CHECK(e[i] != 0);
+    chp_decoder_t d;
+    chp_frame_t f;
+    size_t used;
+    chp_decoder_init(&d);
+    int r = chp_decoder_feed(&d, e, (size_t)n, &used, &f);
+    if (CHP_RX_BUF_SIZE < CHP_HEADER_SIZE + len + CHP_CRC_SIZE) {
+        CHECK(r == CHP_E_OVERFLOW);
+        return;
+    }
+    CHECK(r == CHP_FRAME && f.id == id && f.seq == seq && f.time_us == t && memcmp(f.payload, payload, len) == 0);
+    check_accepted(&f);
+
+    flip_pos %= (size_t)(n - 1);
+    e[flip_pos] ^= flip_bit;
+    if (e[flip_pos] != 0) {
+        chp_decoder_init(&d);
+        r = chp_decoder_feed(&d, e, (size_t)n, &used, &f);
+        CHECK(r < 0 && used == (size_t)n && d.frames == 0);
+    }
+    e[flip_pos] ^= flip_bit;
+
+    trunc %= (size_t)(n - 1);
+    if (trunc > 0) {
+        chp_decoder_init(&d);
+        for (size_t i = 0; i < trunc; i++)
+            CHECK(chp_decoder_push(&d, e[i], &f) == CHP_NONE);
+        r = chp_decoder_push(&d, 0, &f);
+        CHECK(r < 0 && d.frames == 0);
+        /* ...and the decoder resynchronises: the whole frame right after is accepted */
+        CHECK(chp_decoder_feed(&d, e, (size_t)n, &used, &f) == CHP_FRAME);
+    }
+}
+
+/* Raw mode: the input is a sequence of [n][n raw bytes (header + payload)]; each gets its correct CRC (seeded
+ * by the schema hash of its id) and COBS, so frames with a valid CRC but a wrong length, id or size reach
+ * the checks behind the CRC. The decoder's verdict must equal the one computed here from the wire format. */
+static int expected_status(const uint8_t *raw, size_t n)
+{
+    uint8_t want;
+    if (n + CHP_CRC_SIZE > CHP_RX_BUF_SIZE)
+        return CHP_E_OVERFLOW;
+    if (n < CHP_HEADER_SIZE)
+        return CHP_E_SHORT;
+    if (chp_msg_lookup(raw[0], &want, NULL) != CHP_OK)
+        return CHP_E_UNKNOWN_ID;
+    if (raw[1] != n - CHP_HEADER_SIZE || raw[1] != want)
+        return CHP_E_LENGTH;
+    return CHP_FRAME;
+}
+
+static size_t cobs_ref(const uint8_t *in, size_t n, uint8_t *out)
+{
+    /* textbook COBS encoder, independent of chp.c's streaming one */
+    size_t o = 1, code_pos = 0;
+    uint8_t code = 1;
+    for (size_t i = 0; i < n; i++) {
+        if (in[i] == 0) {
+            out[code_pos] = code;
+            code_pos = o++;
+            code = 1;
+        } else {
+            out[o++] = in[i];
+            if (++code == 0xFF) {
+                out[code_pos] = code;
+                code_pos = o++;
+                code = 1;
+            }
+        }
+    }
+    out[code_pos] = code;
+    out[o++] = 0;
+    return o;
+}
+
+static void raw_mode(const uint8_t *data, size_t size)
+{
+    chp_decoder_t d;
+    chp_decoder_init(&d);
+    size_t pos = 0;
+    while (pos < size) {
+        size_t n = data[pos++];
+        n = n > size - pos ? size - pos : n;
+        if (n == 0)
+            continue;
+        uint8_t raw[300], enc[320];
+        uint16_t seed = 0;
+        memcpy(raw, data + pos, n);
+        pos += n;
+        chp_msg_lookup(raw[0], NULL, &seed);
+        chp_put_u16(raw + n, chp_crc16(seed, raw, n));
+        size_t m = cobs_ref(raw, n + CHP_CRC_SIZE, enc);
+        chp_frame_t f;
+        size_t used;
+        int r = chp_decoder_feed(&d, enc, m, &used, &f);
+        CHECK(used == m);
+        CHECK(r == expected_status(raw, n));
+        if (r == CHP_FRAME) {
+            CHECK(f.id == raw[0] && f.len == raw[1] && f.seq == chp_get_u16(raw + 2) &&
+                  f.time_us == chp_get_u64(raw + 4) && memcmp(f.payload, raw + CHP_HEADER_SIZE, f.len) == 0);
+            check_accepted(&f);
+        }
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (size < 1)
+        return 0;
+    uint8_t chunk_seed = data[0];
+    data++;
+    size--;
+    if (chunk_seed & 0x80) {
+        structured(data, size);
+        return 0;
+    }
+    if (chunk_seed & 0x40) {
+        raw_mode(data, size);
+        return 0;
+    }
+
+    static result_t results[1 << 16];
+    size_t nres = 0, segments = 0, seglen = 0;
+    static chp_decoder_t a, b;
+    chp_frame_t f;
+
+    chp_decoder_init(&a);
+    for (size_t i = 0; i < size; i++) {
+        int r = chp_decoder_push(&a, data[i], &f);
+        if (data[i] == 0) {
+            segments += seglen > 0;
+            seglen = 0;
+        } else {
+            seglen++;
+        }
+        if (r == CHP_NONE)
+            continue;
+        CHECK(data[i] == 0);
+        CHECK(r == CHP_FRAME || (r <= CHP_E_COBS && r >= CHP_E_OVERFLOW));
+        if (r == CHP_FRAME)
+            check_accepted(&f);
+        if (nres < sizeof results / sizeof results[0])
+            results[nres] = (result_t){r, r == CHP_FRAME ? f.id : 0, r == CHP_FRAME ? f.seq : 0,
+                                       r == CHP_FRAME ? f.time_us : 0};
+        nres++;
+    }
+    uint32_t total = a.frames;
+    for (int k = 1; k < CHP_N_REJECT; k++)
+        total += a.rejected[k];
+    CHECK(total == nres && nres == segments);
+
+    /* the same stream in chunks of 1..(chunk_seed % 37 + 1) bytes, varying */
+    chp_decoder_init(&b);
+    size_t pos = 0, k = 0, step = (size_t)(chunk_seed % 37) + 1;
+    while (pos < size) {
+        size_t n = 1 + (pos * 7 + chunk_seed) % step;
+        if (n > size - pos)
+            n = size - pos;
+        size_t off = 0;
+        while (off < n) {
+            size_t used;
+            int r = chp_decoder_feed(&b, data + pos + off, n - off, &used, &f);
+            off += used;
+            if (r == CHP_NONE)
+                continue;
+            CHECK(k < nres);
+            if (k < sizeof results / sizeof results[0]) {
+                CHECK(results[k].status == r);
+                if (r == CHP_FRAME)
+                    CHECK(results[k].id == f.id && results[k].seq == f.seq && results[k].time_us == f.time_us);
+            }
+            k++;
+        }
+        pos += n;
+    }
+    CHECK(k == nres);
+    CHECK(memcmp(a.rejected, b.rejected, sizeof a.rejected) == 0 && a.frames == b.frames);
+    return 0;
+}

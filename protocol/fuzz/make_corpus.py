@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""Seed corpus for fuzz_decoder.c from the golden vectors: each vector as a stream input (mode byte < 0x80),
+all vectors in one stream, and one structured input (mode byte 0x80) and one raw input (mode byte 0x40) per vector."""
+import hashlib
+import json
+import struct
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _cobs_decode(enc):
+    out, i = bytearray(), 0
+    while i < len(enc):
+        code = enc[i]
+        out += enc[i + 1:i + code]
+        i += code
+        if code != 0xFF and i < len(enc):
+            out.append(0)
+    return bytes(out)
+
+
+def main(out_dir):
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.iterdir():     # seeds follow the vectors; the fuzzers' own corpora live elsewhere
+        old.unlink()
+    frames = [bytes.fromhex(json.loads(p.read_text())["frame_hex"])
+              for p in sorted((ROOT / "protocol" / "vectors").glob("*.json"))]
+    seeds = [bytes([i % 37]) + f for i, f in enumerate(frames)]
+    seeds.append(b"\x11" + b"".join(frames[:40]))
+    for k, f in enumerate(frames):   # structured: id index, seq, time, flip position, truncation, bit
+        seeds.append(b"\x80" + bytes([k]) + struct.pack("<HQHHB", k, k * 1000, k * 7, k * 3, k) + f[14:])
+    for k, f in enumerate(frames):   # raw mode: [n][header + payload], the vector's raw frame without CRC
+        from_cobs = _cobs_decode(f[:-1])[:-2]
+        seeds.append(b"\x40" + bytes([len(from_cobs)]) + from_cobs if len(from_cobs) < 256 else b"\x40")
+    for s in seeds:
+        (out / hashlib.sha1(s).hexdigest()).write_bytes(s)
+    print(f"make_corpus: {len(seeds)} seeds in {out}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
