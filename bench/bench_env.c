@@ -39,7 +39,7 @@ int main(int argc, char **argv)
     chl_sun_interp_init(&si, t0);
     double R[3][3], r[3] = {6778e3, 1000e3, 200e3}, v[3] = {-100.0, 7600.0, 300.0}, ro[3], vo[3], s[3];
     double lat, lon, h;
-    chl_atm_t exp_m = {CHL_ATM_EXPONENTIAL, 0.0, 0}, hp_m = {CHL_ATM_HARRIS_PRIESTER, 0.0, 4};
+    chl_atm_t exp_m = {.model = CHL_ATM_EXPONENTIAL}, hp_m = {.model = CHL_ATM_HARRIS_PRIESTER, .hp_n = 4};
     chl_sun_eci(t0, s);
 
     BENCH("gcrs_to_itrs_fast", n, { chl_gcrs_to_itrs_matrix(&er, chl_jd_add_seconds(t0, 0.005 * i), R); sink = R[0][1]; });

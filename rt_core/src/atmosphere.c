@@ -10,12 +10,18 @@
  * The f107 field is not used by this table: solar-activity variants (tables per F10.7) are not
  * implemented. Below 100 km the model hands over to the exponential table (M&G leave it
  * undefined); above 1000 km the last layer's scale heights are extended. The bulge is oriented in
- * GCRS axes rather than true-of-date (a < 0.4 deg difference, far below the model's own accuracy). */
+ * GCRS axes rather than true-of-date (a < 0.4 deg difference, far below the model's own accuracy).
+ *
+ * NRLMSISE-00: rt_core/src/nrlmsise00.c (GTD7D, all switches on; switch 9 = -1 with the ap
+ * history). Day of year and UT come from the UTC date; the local solar time is the model's
+ * recommended STL = UT/3600 + longitude/15 (mean solar time, hours). */
 #include "chl/atmosphere.h"
 
+#include <erfa.h>
 #include <math.h>
 
 #include "chl/frames.h"
+#include "chl/nrlmsise00.h"
 
 typedef struct {
     double h_km, rho, H_km;
@@ -103,7 +109,52 @@ double chl_atm_density(const chl_atm_t *a, const double r_eci_m[3], const double
 {
     if (a && a->model == CHL_ATM_HARRIS_PRIESTER)
         return chl_atm_harris_priester(r_eci_m, r_sun_eci_m, alt_m, a->hp_n, a->f107);
+    if (a && a->model == CHL_ATM_NRLMSISE00)
+        return NAN;   /* needs the date and the geodetic place: chl_atm_density_geodetic */
     return chl_atm_exponential(alt_m);
+}
+
+#define RAD2DEG (180.0 / 3.14159265358979323846)
+
+/* Day of year (1..366) and UT seconds of the day of a UTC date; -1 if ERFA rejects the date. */
+static int utc_doy_sec(chl_jd_t utc, int *doy, double *sec)
+{
+    int iy, im, id;
+    double fd, djm0, jan1, day;
+    if (eraJd2cal(utc.jd1, utc.jd2, &iy, &im, &id, &fd) != 0) return -1;
+    eraCal2jd(iy, 1, 1, &djm0, &jan1);
+    eraCal2jd(iy, im, id, &djm0, &day);
+    *doy = (int)(day - jan1) + 1;
+    *sec = fd * CHL_SECONDS_PER_DAY;
+    return 0;
+}
+
+double chl_atm_nrlmsise00(const chl_atm_t *a, chl_jd_t utc, double lat_rad, double lon_rad, double alt_m)
+{
+    chl_msis_input_t in;
+    chl_msis_flags_t f;
+    chl_msis_output_t out;
+    if (!a || utc_doy_sec(utc, &in.doy, &in.sec) != 0) return NAN;
+    in.alt_km = alt_m / 1000.0;
+    in.lat_deg = lat_rad * RAD2DEG;
+    in.lon_deg = lon_rad * RAD2DEG;
+    in.lst_h = in.sec / 3600.0 + in.lon_deg / 15.0;
+    in.f107 = a->f107 > 0.0 ? a->f107 : 150.0;
+    in.f107a = a->f107a > 0.0 ? a->f107a : 150.0;
+    in.ap = a->ap;
+    for (int i = 0; i < 7; i++)
+        in.ap_a[i] = a->ap_hist[i];
+    chl_msis_flags_default(&f, a->ap_hist_on);
+    chl_msis_gtd7d(&in, &f, &out);
+    return out.d[5];
+}
+
+double chl_atm_density_geodetic(const chl_atm_t *a, chl_jd_t utc, double lat_rad, double lon_rad, double alt_m,
+                                const double r_eci_m[3], const double r_sun_eci_m[3])
+{
+    if (a && a->model == CHL_ATM_NRLMSISE00)
+        return chl_atm_nrlmsise00(a, utc, lat_rad, lon_rad, alt_m);
+    return chl_atm_density(a, r_eci_m, r_sun_eci_m, alt_m);
 }
 
 void chl_atm_vrel(const double r_eci_m[3], const double v_eci_ms[3], double v_rel_ms[3])

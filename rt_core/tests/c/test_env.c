@@ -86,7 +86,7 @@ static void eclipse_and_atmosphere(void)
     CHECK(f > 0.0 && f < 1.0);
     CHECK(fabs(chl_atm_exponential(400e3) / 3.725e-12 - 1.0) < 1e-14);
     CHECK(fabs(chl_atm_exponential(0.0) / 1.225 - 1.0) < 1e-14);
-    chl_atm_t hp = {CHL_ATM_HARRIS_PRIESTER, 0.0, 4};
+    chl_atm_t hp = {.model = CHL_ATM_HARRIS_PRIESTER, .f107 = 0.0, .hp_n = 4};
     double apex[3] = {7e6 * cos(30 * DEG), 7e6 * sin(30 * DEG), 0};   /* the bulge apex: Sun RA + 30 deg */
     CHECK(fabs(chl_atm_density(&hp, apex, sun, 400e3) / 7.492e-12 - 1.0) < 1e-12);
     double r[3] = {7e6, 0, 0}, v[3] = {0, 7.5e3, 0}, vr[3];
