@@ -49,7 +49,7 @@ MODULES = {
     "_fwlib": dict(
         sources=["firmware/lib/*/*.c", "protocol/c/*.c"],
         include_dirs=["firmware/lib", "firmware/lib/sensor_model", "protocol/c"],
-        cdefs=["firmware/lib/*/*.cdef"],
+        cdefs=["firmware/lib/sensor_model/*.cdef", "firmware/lib/*/*.cdef"],  # sm_ types first: chips use them
         headers=["firmware/lib/*/*.h"],
         libraries=["m"],
     ),
@@ -60,7 +60,7 @@ def _glob(patterns):
     out = []
     for pat in patterns:
         out.extend(sorted(glob.glob(str(ROOT / pat))))
-    return out
+    return list(dict.fromkeys(out))  # a file matched by two patterns is used once, at its first place
 
 
 def build(name):

@@ -1,0 +1,166 @@
+/* helmholtz: three-axis Helmholtz cage coil driver (see ../README.md).
+ * Thin glue around firmware/lib/helmholtz: PWM + direction per H-bridge, current feedback on
+ * A0..A2, a 1 kHz control loop, CHP frames on the serial port, calibration in EEPROM. */
+#include <Arduino.h>
+#include <avr/eeprom.h>
+
+extern "C" {
+#include "chp.h"
+#include "helmholtz/helmholtz.h"
+}
+
+#ifndef FW_BAUD
+#define FW_BAUD 1000000UL
+#endif
+#define LOOP_US 1000u            /* control period */
+#define STATUS_US 20000u         /* HELMHOLTZ_STATUS at 50 Hz */
+#define CAL_EEPROM_ADDR 16
+#define PIN_DRIVER_FAULT 2       /* LOW = an H-bridge reports a fault: all coils off */
+
+static const uint8_t pin_pwm[3] = {9, 10, 3};    /* OC1A, OC1B, OC2B: 31.4 kHz phase-correct PWM */
+static const uint8_t pin_dir[3] = {7, 8, 4};
+static const uint8_t pin_sense[3] = {A0, A1, A2};
+
+static fw_hh_t hh;
+static chp_decoder_t dec;
+static uint16_t tx_seq;
+static uint32_t last_loop_us, last_status_us, last_heartbeat_ms;
+static uint8_t txbuf[48];
+
+/* EEPROM through fw_storage_t. Writing is deferred: a 109-byte record takes ~0.4 s of EEPROM
+ * programming, so the record is staged in RAM and written one byte per loop pass. */
+static uint8_t cal_stage[FW_HH_CAL_RECORD_SIZE];
+static uint8_t cal_pending;      /* bytes of cal_stage still to write */
+
+static int ee_read(void *, uint16_t addr, uint8_t *buf, uint16_t n)
+{
+    eeprom_read_block(buf, (const void *)(uintptr_t)addr, n);
+    return 0;
+}
+
+static int ee_stage(void *, uint16_t, const uint8_t *buf, uint16_t n)
+{
+    if (n != sizeof cal_stage) return -1;
+    memcpy(cal_stage, buf, n);
+    cal_pending = (uint8_t)n;
+    return 0;
+}
+
+static const fw_storage_t storage = {ee_read, ee_stage, 0};
+
+static void eeprom_service(void)
+{
+    if (cal_pending == 0 || !eeprom_is_ready()) return;
+    uint8_t i = (uint8_t)(sizeof cal_stage - cal_pending);
+    eeprom_update_byte((uint8_t *)(uintptr_t)(CAL_EEPROM_ADDR + i), cal_stage[i]);
+    cal_pending--;
+}
+
+static void send(int n)
+{
+    if (n > 0) Serial.write(txbuf, (size_t)n);
+}
+
+static void send_hello(void)
+{
+    chp_hello_t m;
+    memset(&m, 0, sizeof m);
+    m.protocol_version = CHP_PROTOCOL_VERSION;
+    m.role = CHP_ROLE_HELMHOLTZ;
+    memcpy(m.node_name, "helmholtz", 9);
+    m.spec_digest = CHP_SPEC_DIGEST;
+    send(chp_hello_encode(&m, tx_seq++, micros(), txbuf, sizeof txbuf));
+}
+
+static void send_status(void)
+{
+    chp_helmholtz_status_t m;
+    fw_hh_status(&hh, m.current, m.duty, &m.fault_flags);
+    send(chp_helmholtz_status_encode(&m, tx_seq++, micros(), txbuf, sizeof txbuf));
+}
+
+static void send_heartbeat(void)
+{
+    chp_heartbeat_t m;
+    m.state = (hh.faults & FW_HH_F_WATCHDOG) ? CHP_RUN_STATE_IDLE : CHP_RUN_STATE_RUNNING;
+    m.uptime_ms = millis();
+    m.rx_ok = dec.frames;
+    uint32_t rej = 0;
+    for (uint8_t i = 0; i < CHP_N_REJECT; i++) rej += dec.rejected[i];
+    m.rx_rejected = rej;
+    send(chp_heartbeat_encode(&m, tx_seq++, micros(), txbuf, sizeof txbuf));
+}
+
+static void on_frame(const chp_frame_t *f)
+{
+    if (f->id == CHP_HELMHOLTZ_SETPOINT_ID) {
+        chp_helmholtz_setpoint_t m;
+        chp_helmholtz_setpoint_decode(f, &m);
+        fw_hh_setpoint(&hh, m.B, micros());
+    } else if (f->id == CHP_HELMHOLTZ_CAL_ID) {
+        chp_helmholtz_cal_t m;
+        chp_helmholtz_cal_decode(f, &m);
+        if (fw_hh_set_field_cal(&hh, m.K, m.B_offset) == FW_HH_OK) fw_hh_cal_save(&storage, CAL_EEPROM_ADDR, &hh.cal);
+    } else if (f->id == CHP_HELLO_ID) {
+        send_hello();
+    }
+}
+
+static void drive(void)
+{
+    for (uint8_t i = 0; i < 3; i++) {
+        float d = hh.duty[i];
+        digitalWrite(pin_dir[i], d < 0.0f ? HIGH : LOW);
+        float a = d < 0.0f ? -d : d;
+        analogWrite(pin_pwm[i], (int)(a * 255.0f + 0.5f));
+    }
+}
+
+void setup()
+{
+    Serial.begin(FW_BAUD);
+    pinMode(PIN_DRIVER_FAULT, INPUT_PULLUP);
+    for (uint8_t i = 0; i < 3; i++) {
+        pinMode(pin_dir[i], OUTPUT);
+        pinMode(pin_pwm[i], OUTPUT);
+        digitalWrite(pin_pwm[i], LOW);
+    }
+    TCCR1B = (TCCR1B & 0xF8) | 0x01;  /* timer 1, 2 without prescaler: 31.4 kHz, far above L/R */
+    TCCR2B = (TCCR2B & 0xF8) | 0x01;
+    fw_hh_cal_t cal;
+    fw_hh_cal_default(&cal);
+    if (fw_hh_cal_load(&storage, CAL_EEPROM_ADDR, &cal) != FW_HH_OK) fw_hh_cal_default(&cal);
+    fw_hh_init(&hh, &cal);
+    chp_decoder_init(&dec);
+    last_loop_us = micros();
+    send_hello();
+}
+
+void loop()
+{
+    int budget = 64;
+    while (budget-- > 0 && Serial.available() > 0) {
+        chp_frame_t f;
+        if (chp_decoder_push(&dec, (uint8_t)Serial.read(), &f) == CHP_FRAME) on_frame(&f);
+    }
+    uint32_t now = micros();
+    if ((uint32_t)(now - last_loop_us) >= LOOP_US) {
+        last_loop_us += LOOP_US;
+        if ((uint32_t)(now - last_loop_us) >= LOOP_US) last_loop_us = now;  /* fell behind: no burst */
+        uint16_t adc[3];
+        for (uint8_t i = 0; i < 3; i++) adc[i] = (uint16_t)analogRead(pin_sense[i]);
+        fw_hh_set_driver_fault(&hh, digitalRead(PIN_DRIVER_FAULT) == LOW);
+        fw_hh_step(&hh, adc, now, LOOP_US * 1e-6f);
+        drive();
+    }
+    if ((uint32_t)(now - last_status_us) >= STATUS_US) {
+        last_status_us = now;
+        send_status();
+    }
+    uint32_t ms = millis();
+    if ((uint32_t)(ms - last_heartbeat_ms) >= 1000u) {
+        last_heartbeat_ms = ms;
+        send_heartbeat();
+    }
+    eeprom_service();
+}

@@ -1,0 +1,170 @@
+/* l3gd20h.c: see l3gd20h.h. Register bits from DocID023469 Rev 2, section 7-8. */
+#include "l3gd20h/l3gd20h.h"
+
+#include <stddef.h>
+#include <string.h>
+
+#include "st_axes/fw_critical.h"
+
+/* compute a sample at most this long before its instant (two sample computations with noise) */
+#define FW_PREPARE_HORIZON_US 1600u
+
+#define CTRL1_PD 0x08u
+#define CTRL1_AXES 0x07u
+#define CTRL4_BDU 0x80u
+#define CTRL4_BLE 0x40u
+#define CTRL5_BOOT 0x80u
+#define LOW_ODR_SW_RES 0x04u
+#define LOW_ODR_LOW 0x01u
+#define DEG2RAD 0.017453292519943295f
+
+static const float mdps_per_lsb[4] = {8.75f, 17.5f, 70.0f, 70.0f};
+static const uint32_t dr_period_us[2][4] = {{10000u, 5000u, 2500u, 1250u}, {80000u, 40000u, 20000u, 20000u}};
+
+static uint8_t access(uint8_t a)
+{
+    if (a == FW_L3GD20H_WHO_AM_I) return FW_REG_RO;
+    if (a >= FW_L3GD20H_OUT_TEMP && a <= 0x2Du) return FW_REG_RO;
+    if (a == FW_L3GD20H_FIFO_SRC || a == FW_L3GD20H_IG_SRC) return FW_REG_RO;
+    if (a >= FW_L3GD20H_CTRL1 && a <= FW_L3GD20H_REFERENCE) return FW_REG_RW;
+    if (a == FW_L3GD20H_FIFO_CTRL || a == FW_L3GD20H_IG_CFG) return FW_REG_RW;
+    if (a >= 0x32u && a <= FW_L3GD20H_LOW_ODR) return FW_REG_RW;
+    return FW_REG_RSV;
+}
+
+static void reset_registers(fw_l3gd20h_t *d)
+{
+    memset(d->rm.regs, 0, sizeof d->rm.regs);
+    d->rm.regs[FW_L3GD20H_WHO_AM_I] = FW_L3GD20H_WHO_AM_I_VALUE;
+    d->rm.regs[FW_L3GD20H_CTRL1] = 0x07;
+    d->rm.regs[FW_L3GD20H_FIFO_SRC] = 0x20;
+    fw_st_axes_reset(&d->axes);
+}
+
+float fw_l3gd20h_lsb_rad_s(const fw_l3gd20h_t *d)
+{
+    uint8_t fs = (d->rm.regs[FW_L3GD20H_CTRL4] >> 4) & 3u;
+    return mdps_per_lsb[fs] * 1e-3f * DEG2RAD;
+}
+
+uint32_t fw_l3gd20h_odr_period_us(const fw_l3gd20h_t *d)
+{
+    uint8_t dr = (d->rm.regs[FW_L3GD20H_CTRL1] >> 6) & 3u;
+    return dr_period_us[d->rm.regs[FW_L3GD20H_LOW_ODR] & LOW_ODR_LOW][dr];
+}
+
+/* The sensor model follows the registers (a latency too long for a new ODR keeps the old ODR);
+ * recomputed only when a controlling register changed: the division costs ~30 us on the AVR. */
+static void apply_registers(fw_l3gd20h_t *d)
+{
+    uint32_t key = (uint32_t)d->rm.regs[FW_L3GD20H_CTRL1] | (uint32_t)d->rm.regs[FW_L3GD20H_CTRL4] << 8 |
+                   (uint32_t)d->rm.regs[FW_L3GD20H_LOW_ODR] << 16;
+    if (key == d->applied_key) return;
+    d->applied_key = key;
+    (void)sm_set_lsb(&d->sm, fw_l3gd20h_lsb_rad_s(d), -32768, 32767);
+    (void)sm_set_odr(&d->sm, fw_l3gd20h_odr_period_us(d));
+}
+
+static void write_reg(fw_regmap_t *rm, uint8_t a, uint8_t v)
+{
+    fw_l3gd20h_t *d = (fw_l3gd20h_t *)rm->chip;
+    if (a == FW_L3GD20H_LOW_ODR && (v & LOW_ODR_SW_RES)) {
+        reset_registers(d);
+    } else if (a == FW_L3GD20H_CTRL5) {
+        rm->regs[a] = v & (uint8_t)~CTRL5_BOOT;  /* BOOT self-clears: no trimming to reload */
+    } else if (a == FW_L3GD20H_LOW_ODR) {
+        rm->regs[a] = v & 0x2Du;  /* DRDY_HL, I2C_dis, Low_ODR; bits 1, 4, 6, 7 are 0 */
+    } else {
+        rm->regs[a] = v;
+    }
+}
+
+static uint8_t read_reg(fw_regmap_t *rm, uint8_t a)
+{
+    fw_l3gd20h_t *d = (fw_l3gd20h_t *)rm->chip;
+    const uint8_t c4 = rm->regs[FW_L3GD20H_CTRL4];
+    if (a == FW_L3GD20H_STATUS) return d->axes.status;
+    if (a >= FW_L3GD20H_OUT_X_L && a < FW_L3GD20H_OUT_X_L + 6u)
+        return fw_st_axes_read(&d->axes, (uint8_t)(a - FW_L3GD20H_OUT_X_L), (c4 & CTRL4_BLE) != 0, (c4 & CTRL4_BDU) != 0);
+    return rm->regs[a];
+}
+
+static const fw_regmap_ops_t l3gd20h_ops = {access, read_reg, write_reg, NULL};
+
+static int init_model(fw_l3gd20h_t *d, const sm_config_t *model)
+{
+    sm_config_t c = *model;
+    c.lsb = fw_l3gd20h_lsb_rad_s(d);
+    c.count_min = -32768;
+    c.count_max = 32767;
+    c.odr_period_us = fw_l3gd20h_odr_period_us(d);
+    d->applied_key = 0xFFFFFFFFu;  /* force apply_registers on the next tick */
+    return sm_init(&d->sm, &c);
+}
+
+int fw_l3gd20h_init(fw_l3gd20h_t *d, uint8_t i2c_addr, const sm_config_t *model)
+{
+    if (d == NULL || model == NULL) return SM_E_ARG;
+    if (i2c_addr != FW_L3GD20H_ADDR_LOW && i2c_addr != FW_L3GD20H_ADDR_HIGH) return SM_E_ARG;
+    memset(d, 0, sizeof *d);
+    fw_regmap_init(&d->rm, &l3gd20h_ops, d);
+    d->i2c_addr = i2c_addr;
+    reset_registers(d);
+    return init_model(d, model);
+}
+
+int fw_l3gd20h_configure(fw_l3gd20h_t *d, const sm_config_t *model)
+{
+    if (d == NULL || model == NULL) return SM_E_ARG;
+    return init_model(d, model);
+}
+
+int fw_l3gd20h_push_truth(fw_l3gd20h_t *d, uint64_t t_us, const float omega[3])
+{
+    if (d == NULL) return SM_E_ARG;
+    return sm_push_truth(&d->sm, t_us, omega);
+}
+
+int fw_l3gd20h_tick(fw_l3gd20h_t *d, uint64_t now_us)
+{
+    if (d == NULL) return SM_E_ARG;
+    int32_t counts[3];
+    apply_registers(d);  /* here, not in the I2C interrupt: the model is main-context only */
+    int rc = sm_sample(&d->sm, now_us, counts, NULL);
+    if (rc != SM_NEW && rc != SM_OVERRUN) {
+        (void)sm_prepare(&d->sm, now_us, FW_PREPARE_HORIZON_US);  /* idle: compute the next sample ahead of its instant */
+        return rc;
+    }
+    int published = 0;
+    FW_CRITICAL_BEGIN();
+    const uint8_t c1 = d->rm.regs[FW_L3GD20H_CTRL1];
+    const uint8_t axes = c1 & CTRL1_AXES;
+    if ((c1 & CTRL1_PD) && axes != 0) {  /* else power-down or sleep */
+        fw_st_axes_new_sample(&d->axes, counts, axes, (d->rm.regs[FW_L3GD20H_CTRL4] & CTRL4_BDU) != 0);
+        published = 1;
+    }
+    FW_CRITICAL_END();
+    (void)sm_prepare(&d->sm, now_us, FW_PREPARE_HORIZON_US);  /* the next sample, ahead of its instant */
+    return published ? rc : SM_STALE;
+}
+
+fw_regmap_t *fw_l3gd20h_regmap(fw_l3gd20h_t *d) { return &d->rm; }
+
+sm_state_t *fw_l3gd20h_model(fw_l3gd20h_t *d) { return &d->sm; }
+
+static int node_push(void *chip, uint64_t t_us, const float v[3]) { return fw_l3gd20h_push_truth(chip, t_us, v); }
+
+static int node_configure(void *chip, const sm_config_t *cfg) { return fw_l3gd20h_configure(chip, cfg); }
+
+static sm_state_t *node_model(void *chip) { return fw_l3gd20h_model(chip); }
+
+void fw_l3gd20h_bind(fw_l3gd20h_t *d, fw_node_t *n, uint8_t sensor_id)
+{
+    fw_node_init(n, sensor_id, CHP_SENSOR_KIND_GYROSCOPE, d);
+    n->push_truth = node_push;
+    n->configure = node_configure;
+    n->model = node_model;
+    n->addr_choice[0] = FW_L3GD20H_ADDR_LOW;
+    n->addr_choice[1] = FW_L3GD20H_ADDR_HIGH;
+    n->i2c_address = d->i2c_addr;
+}

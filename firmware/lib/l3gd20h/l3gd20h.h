@@ -1,0 +1,79 @@
+/* l3gd20h.h: register-exact model of the ST L3GD20H gyroscope (DocID023469), prefix fw_l3gd20h_.
+ *
+ * Implemented: I2C addresses 0x6A (SDO low) and 0x6B (high); WHO_AM_I (0x0F) = 0xD7;
+ * CTRL1..CTRL5 (0x20..0x24), REFERENCE (0x25), FIFO_CTRL (0x2E), IG_CFG (0x30), IG_THS
+ * (0x32..0x37), IG_DURATION (0x38), LOW_ODR (0x39) as read/write registers with their reset
+ * values (CTRL1 = 0x07: power-down, axes enabled); STATUS (0x27); OUT_X_L..OUT_Z_H
+ * (0x28..0x2D) little-endian, big-endian with CTRL4.BLE; block data update (CTRL4.BDU);
+ * full scale CTRL4.FS = 245/500/2000 dps (FS = 1x is 2000) -> 8.75/17.5/70 mdps/LSB;
+ * ODR from CTRL1.DR and LOW_ODR.Low_ODR: 100/200/400/800 Hz, or 12.5/25/50/50 Hz;
+ * power-down (CTRL1.PD = 0), sleep (PD = 1, no axis enabled), per-axis enables (a disabled
+ * axis keeps its last output); CTRL5.BOOT and LOW_ODR.SW_RES (software reset) self-clear,
+ * SW_RES restores the reset values. OUT_TEMP (0x26) reads 0, FIFO_SRC (0x2F) reads 0x20
+ * (FIFO empty), IG_SRC (0x31) reads 0. Reserved addresses read 0x00 and ignore writes.
+ * Not implemented: FIFO, high-pass filter, interrupt generator and INT/DRDY pins, self-test,
+ * SPI, temperature sensing, turn-on time.
+ *
+ * The measurement is the shared sensor model in SI: truth in rad/s, the chip's LSB in rad/s
+ * (8.75 mdps = 8.75e-3 * pi / 180 rad/s at 245 dps), counts -32768..32767.
+ */
+#ifndef FW_L3GD20H_H
+#define FW_L3GD20H_H
+
+#include <stdint.h>
+
+#include "fw_node/fw_node.h"
+#include "fw_regmap/fw_regmap.h"
+#include "sensor_model/sensor_model.h"
+#include "st_axes/st_axes.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define FW_L3GD20H_ADDR_LOW 0x6A
+#define FW_L3GD20H_ADDR_HIGH 0x6B
+#define FW_L3GD20H_WHO_AM_I 0x0F
+#define FW_L3GD20H_WHO_AM_I_VALUE 0xD7
+#define FW_L3GD20H_CTRL1 0x20
+#define FW_L3GD20H_CTRL2 0x21
+#define FW_L3GD20H_CTRL3 0x22
+#define FW_L3GD20H_CTRL4 0x23
+#define FW_L3GD20H_CTRL5 0x24
+#define FW_L3GD20H_REFERENCE 0x25
+#define FW_L3GD20H_OUT_TEMP 0x26
+#define FW_L3GD20H_STATUS 0x27
+#define FW_L3GD20H_OUT_X_L 0x28
+#define FW_L3GD20H_FIFO_CTRL 0x2E
+#define FW_L3GD20H_FIFO_SRC 0x2F
+#define FW_L3GD20H_IG_CFG 0x30
+#define FW_L3GD20H_IG_SRC 0x31
+#define FW_L3GD20H_IG_DURATION 0x38
+#define FW_L3GD20H_LOW_ODR 0x39
+
+typedef struct {
+    fw_regmap_t rm;
+    sm_state_t sm;
+    fw_st_axes_t axes;
+    uint8_t i2c_addr;
+    uint32_t applied_key;      /* controlling registers last applied to the model */
+} fw_l3gd20h_t;
+
+int fw_l3gd20h_init(fw_l3gd20h_t *d, uint8_t i2c_addr, const sm_config_t *model);
+int fw_l3gd20h_configure(fw_l3gd20h_t *d, const sm_config_t *model);
+/* omega in sensor axes, rad/s, valid from t_us. 0 or SM_E_*. */
+int fw_l3gd20h_push_truth(fw_l3gd20h_t *d, uint64_t t_us, const float omega[3]);
+/* Runs the chip up to now_us; SM_NEW when the output registers got a sample. */
+int fw_l3gd20h_tick(fw_l3gd20h_t *d, uint64_t now_us);
+float fw_l3gd20h_lsb_rad_s(const fw_l3gd20h_t *d);
+uint32_t fw_l3gd20h_odr_period_us(const fw_l3gd20h_t *d);
+fw_regmap_t *fw_l3gd20h_regmap(fw_l3gd20h_t *d);
+sm_state_t *fw_l3gd20h_model(fw_l3gd20h_t *d);
+/* Connects a protocol node (sensor id, kind _gyroscope) to this chip. */
+void fw_l3gd20h_bind(fw_l3gd20h_t *d, fw_node_t *n, uint8_t sensor_id);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* FW_L3GD20H_H */

@@ -1,0 +1,201 @@
+/* lis3mdl.c: see lis3mdl.h. Register bits from DocID024204 Rev 6, section 7-8. */
+#include "lis3mdl/lis3mdl.h"
+
+#include <stddef.h>
+#include <string.h>
+
+#include "st_axes/fw_critical.h"
+
+/* compute a sample at most this long before its instant (two sample computations with noise) */
+#define FW_PREPARE_HORIZON_US 1600u
+
+#define REG1_FAST_ODR 0x02u
+#define REG2_SOFT_RST 0x04u
+#define REG2_REBOOT 0x08u
+#define REG3_MD 0x03u
+#define REG4_BLE 0x02u
+#define REG5_BDU 0x40u
+#define REG5_FAST_READ 0x80u
+#define MD_CONTINUOUS 0u
+#define MD_SINGLE 1u
+
+static const uint16_t sens_lsb_per_gauss[4] = {6842u, 3421u, 2281u, 1711u};
+/* CTRL_REG1.DO periods (0.625 .. 80 Hz) and FAST_ODR periods by OM (1000, 560, 300, 155 Hz) */
+static const uint32_t do_period_us[8] = {1600000u, 800000u, 400000u, 200000u, 100000u, 50000u, 25000u, 12500u};
+static const uint32_t fast_period_us[4] = {1000u, 1786u, 3333u, 6452u};
+
+static uint8_t access(uint8_t a)
+{
+    if (a == FW_LIS3MDL_WHO_AM_I || a == FW_LIS3MDL_STATUS_REG || a == FW_LIS3MDL_INT_SRC) return FW_REG_RO;
+    if (a >= FW_LIS3MDL_OUT_X_L && a <= 0x2Fu) return FW_REG_RO;
+    if (a >= FW_LIS3MDL_CTRL_REG1 && a <= FW_LIS3MDL_CTRL_REG5) return FW_REG_RW;
+    if (a == FW_LIS3MDL_INT_CFG || a == FW_LIS3MDL_INT_THS_L || a == FW_LIS3MDL_INT_THS_H) return FW_REG_RW;
+    return FW_REG_RSV;
+}
+
+static void reset_registers(fw_lis3mdl_t *d)
+{
+    memset(d->rm.regs, 0, sizeof d->rm.regs);
+    d->rm.regs[FW_LIS3MDL_WHO_AM_I] = FW_LIS3MDL_WHO_AM_I_VALUE;
+    d->rm.regs[FW_LIS3MDL_CTRL_REG1] = 0x10;  /* 10 Hz */
+    d->rm.regs[FW_LIS3MDL_CTRL_REG3] = 0x03;  /* power-down */
+    d->rm.regs[FW_LIS3MDL_INT_CFG] = 0xE8;
+    fw_st_axes_reset(&d->axes);
+    d->single_armed = 0;
+}
+
+float fw_lis3mdl_lsb_t(const fw_lis3mdl_t *d)
+{
+    uint8_t fs = (d->rm.regs[FW_LIS3MDL_CTRL_REG2] >> 5) & 3u;
+    return 1e-4f / (float)sens_lsb_per_gauss[fs];
+}
+
+uint32_t fw_lis3mdl_odr_period_us(const fw_lis3mdl_t *d)
+{
+    uint8_t r1 = d->rm.regs[FW_LIS3MDL_CTRL_REG1];
+    if (r1 & REG1_FAST_ODR) return fast_period_us[(r1 >> 5) & 3u];
+    return do_period_us[(r1 >> 2) & 7u];
+}
+
+/* The sensor model follows the registers; a latency too long for the new ODR keeps the old ODR. */
+/* The sensor model follows the registers (a latency too long for a new ODR keeps the old ODR);
+ * recomputed only when a controlling register changed: the division costs ~30 us on the AVR. */
+static void apply_registers(fw_lis3mdl_t *d)
+{
+    uint32_t key = (uint32_t)d->rm.regs[FW_LIS3MDL_CTRL_REG1] | (uint32_t)d->rm.regs[FW_LIS3MDL_CTRL_REG2] << 8;
+    if (key == d->applied_key) return;
+    d->applied_key = key;
+    (void)sm_set_lsb(&d->sm, fw_lis3mdl_lsb_t(d), -32768, 32767);
+    (void)sm_set_odr(&d->sm, fw_lis3mdl_odr_period_us(d));
+}
+
+static void write_reg(fw_regmap_t *rm, uint8_t a, uint8_t v)
+{
+    fw_lis3mdl_t *d = (fw_lis3mdl_t *)rm->chip;
+    switch (a) {
+    case FW_LIS3MDL_CTRL_REG2:
+        if (v & REG2_SOFT_RST) {  /* self-clearing: back to the reset values */
+            reset_registers(d);
+            break;
+        }
+        rm->regs[a] = v & 0x60u;  /* FS; REBOOT self-clears, there is no trimming to reload */
+        break;
+    case FW_LIS3MDL_CTRL_REG3:
+        rm->regs[a] = v & 0x27u;
+        if ((v & REG3_MD) == MD_SINGLE) d->single_armed = 1;  /* tick stamps it (no 64-bit access here) */
+        break;
+    case FW_LIS3MDL_CTRL_REG4: rm->regs[a] = v & 0x0Eu; break;
+    case FW_LIS3MDL_CTRL_REG5: rm->regs[a] = v & 0xC0u; break;
+    case FW_LIS3MDL_INT_CFG: rm->regs[a] = (uint8_t)(v | 0x08u); break;  /* bit 3 reads 1 */
+    case FW_LIS3MDL_INT_THS_H: rm->regs[a] = v & 0x7Fu; break;
+    default: rm->regs[a] = v; break;
+    }
+}
+
+static uint8_t read_reg(fw_regmap_t *rm, uint8_t a)
+{
+    fw_lis3mdl_t *d = (fw_lis3mdl_t *)rm->chip;
+    const uint8_t r4 = rm->regs[FW_LIS3MDL_CTRL_REG4], r5 = rm->regs[FW_LIS3MDL_CTRL_REG5];
+    if (a == FW_LIS3MDL_STATUS_REG) return d->axes.status;
+    if (a >= FW_LIS3MDL_OUT_X_L && a < FW_LIS3MDL_OUT_X_L + 6u)
+        return fw_st_axes_read(&d->axes, (uint8_t)(a - FW_LIS3MDL_OUT_X_L), (r4 & REG4_BLE) != 0, (r5 & REG5_BDU) != 0);
+    return rm->regs[a];  /* TEMP_OUT stays 0 = 25 degC */
+}
+
+/* FAST_READ: an auto-increment burst from OUT_X_H reads X_H, Y_H, Z_H */
+static uint8_t next_reg(fw_regmap_t *rm, uint8_t a)
+{
+    if ((rm->regs[FW_LIS3MDL_CTRL_REG5] & REG5_FAST_READ) && (a == 0x29u || a == 0x2Bu)) return (uint8_t)(a + 2u);
+    return (uint8_t)(a + 1u);
+}
+
+static const fw_regmap_ops_t lis3mdl_ops = {access, read_reg, write_reg, next_reg};
+
+static int init_model(fw_lis3mdl_t *d, const sm_config_t *model)
+{
+    sm_config_t c = *model;
+    c.lsb = fw_lis3mdl_lsb_t(d);
+    c.count_min = -32768;
+    c.count_max = 32767;
+    c.odr_period_us = fw_lis3mdl_odr_period_us(d);
+    d->applied_key = 0xFFFFFFFFu;  /* force apply_registers on the next tick */
+    return sm_init(&d->sm, &c);
+}
+
+int fw_lis3mdl_init(fw_lis3mdl_t *d, uint8_t i2c_addr, const sm_config_t *model)
+{
+    if (d == NULL || model == NULL) return SM_E_ARG;
+    if (i2c_addr != FW_LIS3MDL_ADDR_LOW && i2c_addr != FW_LIS3MDL_ADDR_HIGH) return SM_E_ARG;
+    memset(d, 0, sizeof *d);
+    fw_regmap_init(&d->rm, &lis3mdl_ops, d);
+    d->i2c_addr = i2c_addr;
+    reset_registers(d);
+    return init_model(d, model);
+}
+
+int fw_lis3mdl_configure(fw_lis3mdl_t *d, const sm_config_t *model)
+{
+    if (d == NULL || model == NULL) return SM_E_ARG;
+    return init_model(d, model);
+}
+
+int fw_lis3mdl_push_truth(fw_lis3mdl_t *d, uint64_t t_us, const float b_t[3])
+{
+    if (d == NULL) return SM_E_ARG;
+    return sm_push_truth(&d->sm, t_us, b_t);
+}
+
+int fw_lis3mdl_tick(fw_lis3mdl_t *d, uint64_t now_us)
+{
+    if (d == NULL) return SM_E_ARG;
+    int32_t counts[3];
+    uint64_t t_s = 0;
+    d->now_us = now_us;
+    apply_registers(d);  /* here, not in the I2C interrupt: the model is main-context only */
+    if (d->single_armed == 1) {
+        d->armed_after_us = now_us;
+        d->single_armed = 2;
+    }
+    int rc = sm_sample(&d->sm, now_us, counts, &t_s);
+    if (rc != SM_NEW && rc != SM_OVERRUN) {
+        (void)sm_prepare(&d->sm, now_us, FW_PREPARE_HORIZON_US);  /* idle: compute the next sample ahead of its instant */
+        return rc;
+    }
+    int published = 1;
+    FW_CRITICAL_BEGIN();
+    uint8_t md = d->rm.regs[FW_LIS3MDL_CTRL_REG3] & REG3_MD;
+    const int bdu = (d->rm.regs[FW_LIS3MDL_CTRL_REG5] & REG5_BDU) != 0;
+    if (md == MD_CONTINUOUS) {
+        fw_st_axes_new_sample(&d->axes, counts, 7u, bdu);
+    } else if (md == MD_SINGLE && d->single_armed == 2 && t_s >= d->armed_after_us) {
+        fw_st_axes_new_sample(&d->axes, counts, 7u, bdu);
+        d->single_armed = 0;
+        d->rm.regs[FW_LIS3MDL_CTRL_REG3] |= REG3_MD;  /* conversion done: idle */
+    } else {
+        published = 0;  /* power-down or idle: the sample never reaches the registers */
+    }
+    FW_CRITICAL_END();
+    (void)sm_prepare(&d->sm, now_us, FW_PREPARE_HORIZON_US);  /* the next sample, ahead of its instant */
+    return published ? rc : SM_STALE;
+}
+
+fw_regmap_t *fw_lis3mdl_regmap(fw_lis3mdl_t *d) { return &d->rm; }
+
+sm_state_t *fw_lis3mdl_model(fw_lis3mdl_t *d) { return &d->sm; }
+
+static int node_push(void *chip, uint64_t t_us, const float v[3]) { return fw_lis3mdl_push_truth(chip, t_us, v); }
+
+static int node_configure(void *chip, const sm_config_t *cfg) { return fw_lis3mdl_configure(chip, cfg); }
+
+static sm_state_t *node_model(void *chip) { return fw_lis3mdl_model(chip); }
+
+void fw_lis3mdl_bind(fw_lis3mdl_t *d, fw_node_t *n, uint8_t sensor_id)
+{
+    fw_node_init(n, sensor_id, CHP_SENSOR_KIND_MAGNETOMETER, d);
+    n->push_truth = node_push;
+    n->configure = node_configure;
+    n->model = node_model;
+    n->addr_choice[0] = FW_LIS3MDL_ADDR_LOW;
+    n->addr_choice[1] = FW_LIS3MDL_ADDR_HIGH;
+    n->i2c_address = d->i2c_addr;
+}

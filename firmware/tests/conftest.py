@@ -1,0 +1,43 @@
+"""Shared fixtures of the firmware tests: the native firmware library (classhil._fwlib) and an
+I2C master that drives an emulated chip's register map the way the bus does."""
+import pytest
+
+from classhil._cffi import load
+
+
+@pytest.fixture(scope="session")
+def fw():
+    return load("_fwlib")
+
+
+class I2CMaster:
+    """Bus-level transactions on a fw_regmap_t, in the order the TWI slave sees the events."""
+
+    def __init__(self, ffi, lib, regmap):
+        self.ffi, self.lib, self.rm = ffi, lib, regmap
+
+    def write(self, sub, data):
+        """START, address+W, SUB, data..., STOP."""
+        self.lib.fw_regmap_on_start_write(self.rm)
+        self.lib.fw_regmap_on_byte_written(self.rm, sub)
+        for b in data:
+            self.lib.fw_regmap_on_byte_written(self.rm, b)
+        self.lib.fw_regmap_on_stop(self.rm)
+
+    def read(self, sub, n):
+        """START, address+W, SUB, repeated START, address+R, n bytes, STOP."""
+        self.lib.fw_regmap_on_start_write(self.rm)
+        self.lib.fw_regmap_on_byte_written(self.rm, sub)
+        self.lib.fw_regmap_on_stop(self.rm)  # repeated start
+        out = [self.lib.fw_regmap_on_byte_read(self.rm) for _ in range(n)]
+        self.lib.fw_regmap_on_stop(self.rm)
+        return out
+
+    def read1(self, reg):
+        return self.read(reg, 1)[0]
+
+
+@pytest.fixture
+def i2c_factory(fw):
+    ffi, lib = fw
+    return lambda regmap: I2CMaster(ffi, lib, regmap)
