@@ -1,0 +1,207 @@
+"""classhil.core.Simulation: the C simulation (rt_core chl_sim_*) driven from Python.
+
+    sim = Simulation.from_file("examples/paper_spin.toml")
+    sim.step(200)                   # 200 steps of sim.dt (C loop, no allocation)
+    sim.q_ib, sim.omega_b, sim.h_inertial, sim.torques["gg"]
+
+Every physical quantity comes from the C state (chl_sim_state_t); nothing is recomputed here.
+Units: SI (s, m, m/s, rad/s, T, N m, kg m^2/s). Frames: body and ECI (GCRS axes).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from classhil._cffi import load
+
+FRAMES = {"body": 0, "eci": 1, "lvlh": 2}   # CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH (chl/config.h)
+_TORQUE_FIELDS = {"gg": "T_gg", "aero": "T_aero", "srp": "T_srp", "residual": "T_residual", "mtq": "T_mtq",
+                  "wheels": "T_wheels", "ext": "T_ext", "total": "T_total"}
+
+
+class SimulationError(RuntimeError):
+    pass
+
+
+def _vec(cdata, n=3):
+    return np.frombuffer(_ffi.buffer(cdata, 8 * n), dtype=np.float64).copy()
+
+
+_ffi, _lib = load("_core")
+
+
+class Simulation:
+    """One simulated satellite. Build it from a run configuration (from_file / from_dict) or from the
+    canonical flat text (from_flat)."""
+
+    def __init__(self, flat_text: str):
+        ffi, lib = _ffi, _lib
+        self.flat_text = flat_text
+        self._cfg = ffi.new("chl_sim_config_t *")
+        self._sim = ffi.new("chl_sim_t *")
+        err = ffi.new("char[512]")
+        if lib.chl_config_parse(flat_text.encode(), self._cfg, err, 512) != 0:
+            raise SimulationError(ffi.string(err).decode())
+        if lib.chl_sim_init(self._sim, self._cfg, err, 512) != 0:
+            raise SimulationError(ffi.string(err).decode())
+        self._st = lib.chl_sim_state(self._sim)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_flat(cls, text: str) -> "Simulation":
+        return cls(text)
+
+    @classmethod
+    def from_dict(cls, d: dict, base_dir=None) -> "Simulation":
+        from classhil import config
+        return cls(config.to_flat(d, base_dir=base_dir))
+
+    @classmethod
+    def from_file(cls, path) -> "Simulation":
+        from classhil import config
+        return cls(config.load_flat(path))
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1) -> None:
+        n = int(n)
+        if n < 0:
+            raise ValueError("step: n must be >= 0")
+        while n > 0:
+            k = min(n, 0xFFFFFFFF)
+            _lib.chl_sim_step(self._sim, k)
+            n -= k
+        rc = _lib.chl_sim_status(self._sim)
+        if rc != 0:
+            raise SimulationError(f"the orbit model stopped the run (SGP4 code {rc})")
+
+    def run(self, duration_s: float | None = None, every: int = 200) -> dict:
+        """Steps for duration_s (default: the configuration's sim.duration_s), sampling the state every
+        `every` steps; returns arrays t (s), q_ib, omega_b, r_eci, v_eci, b_body, h_inertial."""
+        duration_s = self.duration if duration_s is None else duration_s
+        n = int(round(duration_s / self.dt))
+        keys = ("q_ib", "omega_b", "r_eci", "v_eci", "b_body", "h_inertial")
+        out = {"t": [self.time], **{k: [getattr(self, k)] for k in keys}}
+        done = 0
+        while done < n:
+            k = min(every, n - done)
+            self.step(k)
+            done += k
+            out["t"].append(self.time)
+            for key in keys:
+                out[key].append(getattr(self, key))
+        return {k: np.array(v) for k, v in out.items()}
+
+    def run_until(self, t_s: float) -> None:
+        """Steps until time >= t_s (whole steps)."""
+        n = int(np.ceil((t_s - self.time) / self.dt - 1e-9))
+        if n > 0:
+            self.step(n)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def dt(self) -> float:
+        return self._cfg.dt_s
+
+    @property
+    def duration(self) -> float:
+        return self._cfg.duration_s
+
+    @property
+    def time(self) -> float:
+        return self._st.t_s
+
+    @property
+    def time_us(self) -> int:
+        return int(self._st.t_us)
+
+    @property
+    def steps(self) -> int:
+        return int(self._st.step)
+
+    @property
+    def jd_utc(self) -> tuple:
+        return (self._st.jd_utc.jd1, self._st.jd_utc.jd2)
+
+    q_ib = property(lambda s: _vec(s._st.q_ib, 4), doc="body -> ECI quaternion, scalar first")
+    omega_b = property(lambda s: _vec(s._st.omega_b), doc="rad/s, body")
+    r_eci = property(lambda s: _vec(s._st.r_eci), doc="m, GCRS")
+    v_eci = property(lambda s: _vec(s._st.v_eci), doc="m/s, GCRS")
+    r_ecef = property(lambda s: _vec(s._st.r_ecef), doc="m, ITRS")
+    b_body = property(lambda s: _vec(s._st.b_body), doc="T, body")
+    b_eci = property(lambda s: _vec(s._st.b_eci), doc="T, GCRS")
+    sun_body = property(lambda s: _vec(s._st.sun_body), doc="unit satellite->Sun, body")
+    sun_eci = property(lambda s: _vec(s._st.sun_eci), doc="unit satellite->Sun, GCRS")
+    h_inertial = property(lambda s: _vec(s._st.h_inertial), doc="total angular momentum, GCRS, kg m^2/s")
+    h_body = property(lambda s: _vec(s._st.h_body), doc="total angular momentum, body, kg m^2/s")
+    m_cmd = property(lambda s: _vec(s._st.m_cmd), doc="applied coil dipole, body, A m^2")
+    v_rel_b = property(lambda s: _vec(s._st.v_rel_b), doc="relative wind, body, m/s")
+    eclipse = property(lambda s: s._st.eclipse, doc="illuminated fraction (1 sunlit, 0 umbra)")
+    rho = property(lambda s: s._st.rho, doc="density, kg/m^3")
+    altitude = property(lambda s: s._st.alt_m, doc="geodetic altitude, m")
+    energy = property(lambda s: s._st.energy_j, doc="rotational kinetic energy, J")
+
+    @property
+    def wheel_speeds(self) -> np.ndarray:
+        return _vec(self._st.wheel_speed, 6)[: self._st.n_wheels]
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return np.array([[self._cfg.sc.J_b[i][j] for j in range(3)] for i in range(3)])
+
+    @property
+    def torques(self) -> dict:
+        """Torques applied during the last step (evaluated at its start), N m, body axes."""
+        return {k: _vec(getattr(self._st, f)) for k, f in _TORQUE_FIELDS.items()}
+
+    @property
+    def state_array(self) -> np.ndarray:
+        """[t, q(4), omega(3), r(3), v(3), B_b(3)] in one array (fast logging)."""
+        st = self._st
+        return np.concatenate(([st.t_s], _vec(st.q_ib, 4), _vec(st.omega_b), _vec(st.r_eci), _vec(st.v_eci),
+                               _vec(st.b_body)))
+
+    # ------------------------------------------------------------------ software sensors
+    SENSORS = {"mag": 0, "gyro": 1}
+
+    def read_sensor(self, name: str):
+        """The newest readable sample of software sensor `name` ('mag': counts of B_b in T/lsb, 'gyro':
+        counts of omega_b): (status, counts int array, t_sample_us). status is the sensor model's SM_* code."""
+        if name not in self.SENSORS:
+            raise ValueError(f"read_sensor: {name!r} (expected one of {', '.join(self.SENSORS)})")
+        counts = _ffi.new("int32_t[3]")
+        t = _ffi.new("uint64_t *")
+        rc = _lib.chl_sim_sensor_read(self._sim, self.SENSORS[name], counts, t)
+        if rc < 0:
+            raise ValueError(f"read_sensor: sensor {name!r} is not enabled ([sensors.{name}] enabled = true)")
+        return rc, np.array(list(counts), dtype=np.int64), int(t[0])
+
+    def sensor_model(self, name: str):
+        """The sensor model's state (cffi sm_state_t *), e.g. for lib.sm_fault_command."""
+        p = _lib.chl_sim_sensor_ptr(self._sim, self.SENSORS[name])
+        if p == _ffi.NULL:
+            raise ValueError(f"sensor_model: sensor {name!r} is not enabled")
+        return _ffi.cast("sm_state_t *", p)
+
+    # ------------------------------------------------------------------ commands
+    def set_coil(self, i: int, dipole_am2: float, on: bool = True) -> None:
+        if _lib.chl_sim_set_coil(self._sim, int(i), float(dipole_am2), 1 if on else 0) != 0:
+            raise ValueError(f"set_coil: no coil {i} (the configuration has {self._cfg.n_coils}) or bad value")
+
+    def set_coils(self, dipoles_am2, on=None) -> None:
+        on = [True] * len(dipoles_am2) if on is None else on
+        for i, (d, o) in enumerate(zip(dipoles_am2, on)):
+            self.set_coil(i, d, o)
+
+    def set_wheel(self, i: int, torque_nm: float) -> None:
+        if _lib.chl_sim_set_wheel(self._sim, int(i), float(torque_nm)) != 0:
+            raise ValueError(f"set_wheel: no wheel {i} (the configuration has {self._cfg.n_wheels}) or bad value")
+
+    def set_external_torque(self, torque_nm, frame: str = "body") -> None:
+        if frame not in FRAMES:
+            raise ValueError(f"set_external_torque: frame {frame!r} (expected one of {', '.join(FRAMES)})")
+        t = [float(x) for x in torque_nm]
+        if len(t) != 3 or _lib.chl_sim_set_external_torque(self._sim, FRAMES[frame], t) != 0:
+            raise ValueError("set_external_torque: expected 3 finite numbers (N m)")
+
+    def set_attitude(self, q_ib, omega_b) -> None:
+        if _lib.chl_sim_set_attitude(self._sim, [float(x) for x in q_ib], [float(x) for x in omega_b]) != 0:
+            raise ValueError("set_attitude: q_ib must be a non-zero quaternion and omega_b finite")

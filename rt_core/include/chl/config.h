@@ -1,0 +1,96 @@
+/* The run configuration of the simulation, and the reader of its canonical flat form.
+ *
+ * classhil.config (Python) owns the schema: it validates the user's TOML, converts every vector to the
+ * canonical frames and units, and emits the flat form read here: one `section.key = value` per line, the
+ * value a number, a "string", true/false or an array of numbers; `#` starts a comment. The keys are listed in
+ * rt_core/DESIGN.md ("Canonical flat keys"). chl_config_parse rejects unknown keys in the sections it owns
+ * (sim, orbit, eop, env, torques, attitude, spacecraft, plates, coils, wheels, ext, sensors) and ignores
+ * other sections (classrt's own keys, the host's [fsw], [devices], ...), so one file serves every reader.
+ * It re-checks physical validity (positive step, non-zero quaternion, SPD inertia, ...), naming the key.
+ * No allocation: every table has a fixed maximum size. */
+#ifndef CHL_CONFIG_H
+#define CHL_CONFIG_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "chl/jd.h"
+#include "chl/spacecraft.h"
+#include "chl/actuators.h"
+#include "sensor_model.h"   /* firmware/lib/sensor_model: the one sensor model, shared with the Arduinos */
+
+#define CHL_MAX_EXT_TORQUES 16
+#define CHL_TLE_LINE_MAX    80
+
+/* Frames an external torque can be given in (the flat form's ext.frame codes). */
+#define CHL_FRAME_BODY 0
+#define CHL_FRAME_ECI  1
+#define CHL_FRAME_LVLH 2
+
+/* Software sensors (runs without an Arduino): truth in body axes through the firmware's sensor model. */
+#define CHL_SENSOR_MAG  0   /* B_b, SI: the model's unit is T (lsb in T per count) */
+#define CHL_SENSOR_GYRO 1   /* omega_b, SI: rad/s (lsb in rad/s per count) */
+#define CHL_N_SENSORS   2
+
+typedef struct {
+    int enabled;            /* sensors.<name>_enabled */
+    sm_config_t sm;         /* sensors.<name>_lsb, _count_range, _bias, _scale, _misalign, _noise_std, _odr_us,
+                               _latency_us, _seed */
+} chl_sensor_cfg_t;
+
+typedef struct {
+    double t_start_s, duration_s;   /* applied for t_start <= t < t_start + duration (sim time) */
+    int frame;                      /* CHL_FRAME_BODY, CHL_FRAME_ECI or CHL_FRAME_LVLH */
+    double T[3];                    /* N m */
+} chl_ext_torque_t;
+
+typedef struct {
+    /* [sim] */
+    double dt_s;                    /* sim.dt_s: RK4 step (5e-3) */
+    double duration_s;              /* sim.duration_s: run length for runners (classrt, Simulation.run) */
+    uint32_t env_every;             /* sim.env_every: environment (B, Sun, eclipse, density) every N steps (1) */
+    chl_jd_t start_utc;             /* sim.start_jd = [jd1, jd2] UTC; [0, 0] = the TLE epoch */
+    /* [orbit] */
+    char tle_line1[CHL_TLE_LINE_MAX + 1], tle_line2[CHL_TLE_LINE_MAX + 1];
+    char opsmode;                   /* orbit.opsmode "a" (AFSPC, default) or "i" */
+    double sgp4_dt_s;               /* orbit.sgp4_dt_s: 0 = SGP4 every step, else Hermite nodes this far apart */
+    double frame_dt_s;              /* orbit.frame_dt_s: TEME->GCRS matrix refresh interval (60 s) */
+    /* [eop] */
+    double dut1_s, xp_rad, yp_rad;
+    /* [env] */
+    int igrf_model;                 /* env.igrf_model 13 or 14 (14) */
+    int igrf_nmax;                  /* env.igrf_nmax 1..13 (13) */
+    int atm_model;                  /* env.atmosphere "exponential" (0), "harris_priester" (1), "nrlmsise00" (2) */
+    double f107;                    /* env.f107 (150) */
+    double f107a;                   /* env.f107a, 81-day mean for NRLMSISE-00 (150) */
+    double ap;                      /* env.ap, daily Ap for NRLMSISE-00 (4) */
+    int hp_n;                       /* env.hp_n Harris-Priester cosine exponent 2..6 (2) */
+    double solar_flux_w_m2;         /* env.solar_flux_w_m2 (1366) */
+    /* [torques] : 0/1 switches */
+    int use_gg, use_aero, use_srp, use_residual;
+    /* [attitude] initial state, canonical: q_ib, omega_b in rad/s */
+    double q_ib[4], omega_b[3];
+    /* [spacecraft] + [plates] */
+    chl_spacecraft_t sc;
+    /* [coils] */
+    int n_coils;
+    chl_coil_t coil[CHL_MAX_COILS];
+    /* [wheels] */
+    int n_wheels;
+    chl_wheel_t wheel[CHL_MAX_WHEELS];
+    /* [ext] scheduled external torques (the paper's impulse) */
+    int n_ext;
+    chl_ext_torque_t ext[CHL_MAX_EXT_TORQUES];
+    /* [sensors] */
+    chl_sensor_cfg_t sensor[CHL_N_SENSORS];
+} chl_sim_config_t;
+
+/* Fills every field with its default (3U CubeSat, no TLE: orbit.tle_line1/2 are then required). */
+void chl_config_default(chl_sim_config_t *cfg);
+/* Parses the flat form over the defaults (calls chl_config_default first) and checks it (chl_config_check).
+ * Returns 0, CHL_E_PARSE (syntax, unknown key, wrong type/length; err says "line N: key: ...") or
+ * CHL_E_RANGE (a physically invalid value; err names the key). */
+int chl_config_parse(const char *text, chl_sim_config_t *cfg, char *err, size_t errlen);
+/* Physical validity of a filled configuration; err names the key. */
+int chl_config_check(const chl_sim_config_t *cfg, char *err, size_t errlen);
+
+#endif /* CHL_CONFIG_H */

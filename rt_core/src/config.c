@@ -1,0 +1,480 @@
+/* Reader of the canonical flat configuration (`section.key = value` lines) into chl_sim_config_t. */
+#include <ctype.h>
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "chl/config.h"
+#include "chl/attitude.h"
+#include "chl/quat.h"
+#include "chl/status.h"
+
+#define MAX_VALUES (3 * CHL_MAX_PLATES)
+
+typedef enum { K_DBL, K_INT, K_U32, K_BOOL, K_STR, K_CHAR, K_ATM, K_VEC, K_GROUP, K_FLT, K_FVEC, K_I32V, K_U64 } kind_t;
+typedef enum { G_NONE, G_PLATES, G_COILS, G_WHEELS, G_EXT, G_COUNT } group_t;
+
+/* One configuration key. Scalars and fixed vectors live at `off` in chl_sim_config_t; a table column
+ * (K_GROUP) is `width` doubles per row at `off` + row * `stride` (or an int with width 0), and the key
+ * with `counts` set defines the number of rows. */
+typedef struct {
+    const char *key;
+    kind_t kind;
+    size_t off;
+    int n;             /* K_VEC length, K_STR capacity */
+    group_t group;
+    size_t stride;
+    int width;         /* K_GROUP: 1 or 3 doubles; 0 = one int */
+    int counts, required;
+    double def;        /* K_GROUP: default for rows when the key is absent (if not required) */
+} cfg_key_t;
+
+#define OFF(f) offsetof(chl_sim_config_t, f)
+#define PL(f) OFF(sc.plate[0].f), 0, G_PLATES, sizeof(chl_plate_t)
+#define CO(f) OFF(coil[0].f), 0, G_COILS, sizeof(chl_coil_t)
+#define WH(f) OFF(wheel[0].f), 0, G_WHEELS, sizeof(chl_wheel_t)
+#define EX(f) OFF(ext[0].f), 0, G_EXT, sizeof(chl_ext_torque_t)
+
+static const cfg_key_t KEYS[] = {
+    { "sim.dt_s", K_DBL, OFF(dt_s), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "sim.duration_s", K_DBL, OFF(duration_s), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "sim.env_every", K_U32, OFF(env_every), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "sim.start_jd", K_VEC, OFF(start_utc), 2, G_NONE, 0, 0, 0, 0, 0 },
+    { "orbit.tle_line1", K_STR, OFF(tle_line1), CHL_TLE_LINE_MAX, G_NONE, 0, 0, 0, 0, 0 },
+    { "orbit.tle_line2", K_STR, OFF(tle_line2), CHL_TLE_LINE_MAX, G_NONE, 0, 0, 0, 0, 0 },
+    { "orbit.opsmode", K_CHAR, OFF(opsmode), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "orbit.sgp4_dt_s", K_DBL, OFF(sgp4_dt_s), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "orbit.frame_dt_s", K_DBL, OFF(frame_dt_s), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "eop.dut1_s", K_DBL, OFF(dut1_s), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "eop.xp_rad", K_DBL, OFF(xp_rad), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "eop.yp_rad", K_DBL, OFF(yp_rad), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.igrf_model", K_INT, OFF(igrf_model), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.igrf_nmax", K_INT, OFF(igrf_nmax), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.atmosphere", K_ATM, OFF(atm_model), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.f107", K_DBL, OFF(f107), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.f107a", K_DBL, OFF(f107a), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.ap", K_DBL, OFF(ap), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.hp_n", K_INT, OFF(hp_n), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "env.solar_flux_w_m2", K_DBL, OFF(solar_flux_w_m2), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "torques.gravity_gradient", K_BOOL, OFF(use_gg), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "torques.aero", K_BOOL, OFF(use_aero), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "torques.srp", K_BOOL, OFF(use_srp), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "torques.residual_dipole", K_BOOL, OFF(use_residual), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "attitude.q_ib", K_VEC, OFF(q_ib), 4, G_NONE, 0, 0, 0, 0, 0 },
+    { "attitude.omega_b_rad_s", K_VEC, OFF(omega_b), 3, G_NONE, 0, 0, 0, 0, 0 },
+    { "spacecraft.mass_kg", K_DBL, OFF(sc.mass_kg), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "spacecraft.inertia_kg_m2", K_VEC, OFF(sc.J_b), 9, G_NONE, 0, 0, 0, 0, 0 },
+    { "spacecraft.com_m", K_VEC, OFF(sc.com_b), 3, G_NONE, 0, 0, 0, 0, 0 },
+    { "spacecraft.residual_dipole_am2", K_VEC, OFF(sc.residual_dipole_b), 3, G_NONE, 0, 0, 0, 0, 0 },
+    { "plates.area_m2", K_GROUP, PL(area_m2), 1, 1, 1, 0 },
+    { "plates.normal", K_GROUP, PL(n_b), 3, 0, 1, 0 },
+    { "plates.cp_m", K_GROUP, PL(r_cp_b), 3, 0, 1, 0 },
+    { "plates.cd", K_GROUP, PL(cd), 1, 0, 0, 2.2 },
+    { "plates.r_spec", K_GROUP, PL(r_spec), 1, 0, 0, 0.1 },
+    { "plates.r_diff", K_GROUP, PL(r_diff), 1, 0, 0, 0.2 },
+    { "coils.max_dipole_am2", K_GROUP, CO(max_dipole), 1, 1, 1, 0 },
+    { "coils.axis", K_GROUP, CO(axis_b), 3, 0, 1, 0 },
+    { "wheels.inertia_kg_m2", K_GROUP, WH(J_w), 1, 1, 1, 0 },
+    { "wheels.axis", K_GROUP, WH(axis_b), 3, 0, 1, 0 },
+    { "wheels.max_torque_nm", K_GROUP, WH(max_torque), 1, 0, 1, 0 },
+    { "wheels.max_speed_rad_s", K_GROUP, WH(max_speed), 1, 0, 1, 0 },
+    { "wheels.visc_nms", K_GROUP, WH(c_visc), 1, 0, 0, 0 },
+    { "wheels.coulomb_nm", K_GROUP, WH(c_coulomb), 1, 0, 0, 0 },
+    { "wheels.speed0_rad_s", K_GROUP, WH(speed0), 1, 0, 0, 0 },
+    { "ext.t_start_s", K_GROUP, EX(t_start_s), 1, 1, 1, 0 },
+    { "ext.duration_s", K_GROUP, EX(duration_s), 1, 0, 1, 0 },
+    { "ext.frame", K_GROUP, EX(frame), 0, 0, 0, CHL_FRAME_BODY },
+    { "ext.torque_nm", K_GROUP, EX(T), 3, 0, 1, 0 },
+#define SENSOR_KEYS(name, idx) \
+    { "sensors." name "_enabled", K_BOOL, OFF(sensor[idx].enabled), 0, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_lsb", K_FLT, OFF(sensor[idx].sm.lsb), 0, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_count_range", K_I32V, OFF(sensor[idx].sm.count_min), 2, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_bias", K_FVEC, OFF(sensor[idx].sm.bias), 3, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_scale", K_FVEC, OFF(sensor[idx].sm.scale), 3, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_misalign", K_FVEC, OFF(sensor[idx].sm.misalign), 9, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_noise_std", K_FVEC, OFF(sensor[idx].sm.noise_std), 3, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_odr_us", K_U32, OFF(sensor[idx].sm.odr_period_us), 0, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_latency_us", K_U32, OFF(sensor[idx].sm.latency_us), 0, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_seed", K_U64, OFF(sensor[idx].sm.seed), 0, G_NONE, 0, 0, 0, 0, 0 },
+    SENSOR_KEYS("mag", CHL_SENSOR_MAG)
+    SENSOR_KEYS("gyro", CHL_SENSOR_GYRO)
+};
+#define NKEYS (sizeof KEYS / sizeof KEYS[0])
+
+static const char *const OWNED[] = { "sim", "orbit", "eop", "env", "torques", "attitude", "spacecraft",
+                                     "plates", "coils", "wheels", "ext", "sensors" };
+static const char *const GROUP_NAME[G_COUNT] = { "", "plates", "coils", "wheels", "ext" };
+static const int GROUP_MAX[G_COUNT] = { 0, CHL_MAX_PLATES, CHL_MAX_COILS, CHL_MAX_WHEELS, CHL_MAX_EXT_TORQUES };
+
+void chl_config_default(chl_sim_config_t *c)
+{
+    memset(c, 0, sizeof *c);
+    c->dt_s = 0.005;
+    c->duration_s = 300.0 * 60.0;
+    c->env_every = 1;
+    c->opsmode = 'a';
+    c->sgp4_dt_s = 10.0;
+    c->frame_dt_s = 60.0;
+    c->igrf_model = 14;
+    c->igrf_nmax = 13;
+    c->atm_model = 0;
+    c->f107 = 150.0;
+    c->f107a = 150.0;
+    c->ap = 4.0;
+    c->hp_n = 2;
+    c->solar_flux_w_m2 = 1366.0;
+    c->use_gg = c->use_aero = c->use_srp = c->use_residual = 1;
+    c->q_ib[0] = 1.0;
+    chl_spacecraft_default_3u(&c->sc);
+    /* LIS3MDL at +-4 gauss (6842 LSB/gauss) and L3GD20H at 245 dps (8.75 mdps/LSB), perfect, 100 Hz */
+    sm_config_default(&c->sensor[CHL_SENSOR_MAG].sm, 1e-4f / 6842.0f, -32768, 32767);
+    sm_config_default(&c->sensor[CHL_SENSOR_GYRO].sm, 8.75e-3f * 0.017453292519943295f, -32768, 32767);
+    c->sensor[CHL_SENSOR_MAG].sm.odr_period_us = c->sensor[CHL_SENSOR_GYRO].sm.odr_period_us = 10000;
+}
+
+static int fail(char *err, size_t errlen, int code, const char *fmt, ...)
+{
+    if (err && errlen) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errlen, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+/* A parsed right-hand side. */
+typedef struct {
+    enum { V_NUM, V_STR, V_BOOL, V_ARR } type;
+    double num[MAX_VALUES];
+    int n;
+    char str[CHL_TLE_LINE_MAX + 2];
+} value_t;
+
+static const char *skip_ws(const char *p)
+{
+    while (*p == ' ' || *p == '\t') p++;
+    return p;
+}
+
+static int parse_number(const char **pp, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(*pp, &end);
+    if (end == *pp || errno == ERANGE || !isfinite(v)) return -1;
+    if (strncmp(*pp, "nan", 3) == 0 || strncmp(*pp, "inf", 3) == 0) return -1;
+    *pp = end;
+    *out = v;
+    return 0;
+}
+
+/* Parses the value at p up to the end of the line; returns NULL on success or a message. */
+static const char *parse_value(const char *p, const char *eol, value_t *v)
+{
+    p = skip_ws(p);
+    if (*p == '"') {
+        const char *q = ++p;
+        while (q < eol && *q != '"') {
+            if (*q == '\\') return "escapes are not supported in strings";
+            q++;
+        }
+        if (q >= eol) return "unterminated string";
+        if ((size_t)(q - p) > CHL_TLE_LINE_MAX) return "string longer than 80 characters";
+        memcpy(v->str, p, (size_t)(q - p));
+        v->str[q - p] = 0;
+        v->type = V_STR;
+        p = q + 1;
+    } else if (strncmp(p, "true", 4) == 0 || strncmp(p, "false", 5) == 0) {
+        v->type = V_BOOL;
+        v->num[0] = p[0] == 't';
+        p += p[0] == 't' ? 4 : 5;
+    } else if (*p == '[') {
+        v->type = V_ARR;
+        v->n = 0;
+        p = skip_ws(p + 1);
+        if (*p == ']') {
+            p++;
+        } else {
+            for (;;) {
+                if (v->n >= MAX_VALUES) return "array too long";
+                if (parse_number(&p, &v->num[v->n])) return "expected a finite number in the array";
+                v->n++;
+                p = skip_ws(p);
+                if (*p == ',') { p = skip_ws(p + 1); if (*p == ']') { p++; break; } continue; }
+                if (*p == ']') { p++; break; }
+                return "expected ',' or ']' in the array";
+            }
+        }
+    } else {
+        v->type = V_NUM;
+        if (parse_number(&p, &v->num[0])) return "expected a number, a \"string\", true/false or [numbers]";
+    }
+    p = skip_ws(p);
+    if (p < eol && *p != '#') return "unexpected text after the value";
+    return NULL;
+}
+
+static int owned_section(const char *key, size_t len)
+{
+    const char *dot = memchr(key, '.', len);
+    size_t sl = dot ? (size_t)(dot - key) : len;
+    for (size_t i = 0; i < sizeof OWNED / sizeof OWNED[0]; i++)
+        if (strlen(OWNED[i]) == sl && strncmp(OWNED[i], key, sl) == 0) return 1;
+    return 0;
+}
+
+static int is_integer(double x) { return x == floor(x) && fabs(x) <= 2147483647.0; }
+
+/* Stores value v into key k of cfg. rows[] tracks the table sizes. */
+static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, int rows[G_COUNT], int line,
+                 char *err, size_t errlen)
+{
+    char *base = (char *)cfg;
+    switch (k->kind) {
+    case K_DBL: case K_INT: case K_U32: case K_BOOL:
+        if (v->type != V_NUM && v->type != V_BOOL)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a number", line, k->key);
+        if (k->kind == K_DBL) { *(double *)(base + k->off) = v->num[0]; break; }
+        if (!is_integer(v->num[0]))
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an integer (got %g)", line, k->key, v->num[0]);
+        if (k->kind == K_BOOL && v->num[0] != 0 && v->num[0] != 1)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected true/false or 0/1", line, k->key);
+        if (k->kind == K_U32) {
+            if (v->num[0] < 0) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: must be >= 0", line, k->key);
+            *(uint32_t *)(base + k->off) = (uint32_t)v->num[0];
+        } else {
+            *(int *)(base + k->off) = (int)v->num[0];
+        }
+        break;
+    case K_STR: case K_CHAR: case K_ATM:
+        if (v->type != V_STR)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a \"string\"", line, k->key);
+        if (k->kind == K_STR) {
+            if (strlen(v->str) > (size_t)k->n)
+                return fail(err, errlen, CHL_E_PARSE, "line %d: %s: longer than %d characters", line, k->key, k->n);
+            strcpy(base + k->off, v->str);
+        } else if (k->kind == K_CHAR) {
+            if (strcmp(v->str, "a") && strcmp(v->str, "i"))
+                return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected \"a\" or \"i\" (got \"%s\")", line, k->key, v->str);
+            *(char *)(base + k->off) = v->str[0];
+        } else {
+            int m = !strcmp(v->str, "exponential") ? 0 : !strcmp(v->str, "harris_priester") ? 1
+                  : !strcmp(v->str, "nrlmsise00") ? 2 : -1;
+            if (m < 0)
+                return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected \"exponential\", \"harris_priester\" or "
+                            "\"nrlmsise00\" (got \"%s\")",
+                            line, k->key, v->str);
+            *(int *)(base + k->off) = m;
+        }
+        break;
+    case K_FLT:
+        if (v->type != V_NUM) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a number", line, k->key);
+        *(float *)(base + k->off) = (float)v->num[0];
+        break;
+    case K_U64:
+        if (v->type != V_NUM || v->num[0] < 0 || v->num[0] != floor(v->num[0]) || v->num[0] > 9007199254740992.0)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an integer 0..2^53", line, k->key);
+        *(uint64_t *)(base + k->off) = (uint64_t)v->num[0];
+        break;
+    case K_FVEC: case K_I32V:
+        if (v->type != V_ARR || v->n != k->n)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %d numbers", line, k->key, k->n);
+        for (int i = 0; i < k->n; i++) {
+            if (k->kind == K_FVEC) {
+                ((float *)(base + k->off))[i] = (float)v->num[i];
+            } else {
+                if (!is_integer(v->num[i]) && !(v->num[i] == -2147483648.0))
+                    return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected integers", line, k->key);
+                ((int32_t *)(base + k->off))[i] = (int32_t)v->num[i];
+            }
+        }
+        break;
+    case K_VEC:
+        if (v->type != V_ARR || v->n != k->n)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %d numbers", line, k->key, k->n);
+        memcpy(base + k->off, v->num, sizeof(double) * (size_t)k->n);
+        break;
+    case K_GROUP: {
+        int w = k->width ? k->width : 1;
+        if (v->type != V_ARR || v->n % w)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %s numbers", line, k->key,
+                        w == 3 ? "3 x N (x1, y1, z1, x2, ...)" : "N");
+        int nrows = v->n / w;
+        if (nrows > GROUP_MAX[k->group])
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: at most %d %s", line, k->key, GROUP_MAX[k->group],
+                        GROUP_NAME[k->group]);
+        if (rows[k->group] >= 0 && rows[k->group] != nrows)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: %d rows, but other %s keys have %d", line, k->key,
+                        nrows, GROUP_NAME[k->group], rows[k->group]);
+        rows[k->group] = nrows;
+        for (int r = 0; r < nrows; r++) {
+            char *dst = base + k->off + (size_t)r * k->stride;
+            if (k->width == 0) {
+                if (!is_integer(v->num[r]))
+                    return fail(err, errlen, CHL_E_PARSE, "line %d: %s[%d]: expected an integer", line, k->key, r);
+                *(int *)dst = (int)v->num[r];
+            } else {
+                memcpy(dst, &v->num[r * w], sizeof(double) * (size_t)w);
+            }
+        }
+        break;
+    }
+    }
+    return CHL_OK;
+}
+
+/* After parsing: every table that was given must have all its required columns; defaults fill the rest. */
+static int finish_groups(chl_sim_config_t *cfg, const int rows[G_COUNT], const unsigned char *seen, char *err, size_t errlen)
+{
+    int *count[G_COUNT] = { NULL, &cfg->sc.n_plates, &cfg->n_coils, &cfg->n_wheels, &cfg->n_ext };
+    for (int g = 1; g < G_COUNT; g++) {
+        if (rows[g] < 0) continue;                 /* table not given: keep the defaults */
+        for (size_t i = 0; i < NKEYS; i++) {
+            const cfg_key_t *k = &KEYS[i];
+            if (k->kind != K_GROUP || (int)k->group != g || seen[i]) continue;
+            if (k->required)
+                return fail(err, errlen, CHL_E_PARSE, "%s: missing (required when any %s.* key is given)", k->key, GROUP_NAME[g]);
+            for (int r = 0; r < rows[g]; r++) {
+                char *dst = (char *)cfg + k->off + (size_t)r * k->stride;
+                if (k->width == 0) *(int *)dst = (int)k->def;
+                else *(double *)dst = k->def;
+            }
+        }
+        *count[g] = rows[g];
+    }
+    return CHL_OK;
+}
+
+int chl_config_parse(const char *text, chl_sim_config_t *cfg, char *err, size_t errlen)
+{
+    if (!text || !cfg) return fail(err, errlen, CHL_E_ARG, "chl_config_parse: NULL argument");
+    chl_config_default(cfg);
+    int rows[G_COUNT];
+    unsigned char seen[NKEYS];
+    value_t v;
+    for (int g = 0; g < G_COUNT; g++) rows[g] = -1;
+    memset(seen, 0, sizeof seen);
+    int line = 0;
+    char table[64] = "";
+    for (const char *p = text; *p;) {
+        const char *eol = strchr(p, '\n');
+        if (!eol) eol = p + strlen(p);
+        line++;
+        const char *s = skip_ws(p), *next = *eol ? eol + 1 : eol;
+        const char *end = eol;
+        while (end > s && (end[-1] == '\r' || end[-1] == ' ' || end[-1] == '\t')) end--;
+        if (s == end || *s == '#') { p = next; continue; }
+        if (*s == '[') {
+            /* A TOML table header: keys below it belong to that table. The flat form has none, but a
+             * file may append other readers' tables; our own sections must stay flat. */
+            int dbl = s[1] == '[';
+            const char *hs = skip_ws(s + 1 + dbl), *he = hs;
+            while (he < end && (isalnum((unsigned char)*he) || *he == '_' || *he == '.' || *he == '-')) he++;
+            if (he == hs || (size_t)(he - hs) >= sizeof table)
+                return fail(err, errlen, CHL_E_PARSE, "line %d: malformed table header", line);
+            memcpy(table, hs, (size_t)(he - hs));
+            table[he - hs] = 0;
+            if (owned_section(table, strlen(table)))
+                return fail(err, errlen, CHL_E_PARSE, "line %d: [%s]: table headers are not part of the flat form "
+                            "(write %s.key = value)", line, table, table);
+            p = next;
+            continue;
+        }
+        const char *ks = s;
+        while (s < end && (isalnum((unsigned char)*s) || *s == '_' || *s == '.' || *s == '-')) s++;
+        size_t klen = (size_t)(s - ks);
+        s = skip_ws(s);
+        if (klen == 0 || s >= end || *s != '=')
+            return fail(err, errlen, CHL_E_PARSE, "line %d: expected `section.key = value`", line);
+        if (table[0] || !owned_section(ks, klen)) { p = next; continue; }   /* another reader's section */
+        size_t i;
+        for (i = 0; i < NKEYS; i++)
+            if (strlen(KEYS[i].key) == klen && strncmp(KEYS[i].key, ks, klen) == 0) break;
+        if (i == NKEYS)
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %.*s: unknown key", line, (int)klen, ks);
+        if (seen[i])
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: given twice", line, KEYS[i].key);
+        const char *msg = parse_value(s + 1, end, &v);
+        if (msg) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: %s", line, KEYS[i].key, msg);
+        int rc = store(&KEYS[i], &v, cfg, rows, line, err, errlen);
+        if (rc) return rc;
+        seen[i] = 1;
+        p = next;
+    }
+    int rc = finish_groups(cfg, rows, seen, err, errlen);
+    if (rc) return rc;
+    return chl_config_check(cfg, err, errlen);
+}
+
+static int unit_axis(const double a[3]) { return fabs(chl_norm3(a) - 1.0) <= 1e-6; }
+
+int chl_config_check(const chl_sim_config_t *c, char *err, size_t errlen)
+{
+    if (!(c->dt_s > 0 && c->dt_s <= 10.0))
+        return fail(err, errlen, CHL_E_RANGE, "sim.dt_s: must be > 0 and <= 10 s (got %g)", c->dt_s);
+    if (!(c->duration_s >= 0)) return fail(err, errlen, CHL_E_RANGE, "sim.duration_s: must be >= 0 s");
+    if (c->env_every < 1) return fail(err, errlen, CHL_E_RANGE, "sim.env_every: must be >= 1 step");
+    if (!c->tle_line1[0] || !c->tle_line2[0])
+        return fail(err, errlen, CHL_E_RANGE, "%s: required (a TLE line)", c->tle_line1[0] ? "orbit.tle_line2" : "orbit.tle_line1");
+    if (!(c->sgp4_dt_s >= 0 && c->sgp4_dt_s <= 600))
+        return fail(err, errlen, CHL_E_RANGE, "orbit.sgp4_dt_s: must be 0 (every step) .. 600 s (got %g)", c->sgp4_dt_s);
+    if (!(c->frame_dt_s > 0 && c->frame_dt_s <= 3600))
+        return fail(err, errlen, CHL_E_RANGE, "orbit.frame_dt_s: must be > 0 and <= 3600 s (got %g)", c->frame_dt_s);
+    if (c->igrf_model != 13 && c->igrf_model != 14)
+        return fail(err, errlen, CHL_E_RANGE, "env.igrf_model: must be 13 or 14 (got %d)", c->igrf_model);
+    if (c->igrf_nmax < 1 || c->igrf_nmax > 13)
+        return fail(err, errlen, CHL_E_RANGE, "env.igrf_nmax: must be 1..13 (got %d)", c->igrf_nmax);
+    if (c->hp_n < 2 || c->hp_n > 6) return fail(err, errlen, CHL_E_RANGE, "env.hp_n: must be 2..6 (got %d)", c->hp_n);
+    if (!(c->f107 >= 0 && c->f107 < 1000)) return fail(err, errlen, CHL_E_RANGE, "env.f107: must be 0..1000 sfu");
+    if (!(c->f107a >= 0 && c->f107a < 1000)) return fail(err, errlen, CHL_E_RANGE, "env.f107a: must be 0..1000 sfu");
+    if (!(c->ap >= 0 && c->ap <= 400)) return fail(err, errlen, CHL_E_RANGE, "env.ap: must be 0..400");
+    if (!(c->solar_flux_w_m2 >= 0)) return fail(err, errlen, CHL_E_RANGE, "env.solar_flux_w_m2: must be >= 0 W/m^2");
+    double qn = sqrt(c->q_ib[0] * c->q_ib[0] + c->q_ib[1] * c->q_ib[1] + c->q_ib[2] * c->q_ib[2] + c->q_ib[3] * c->q_ib[3]);
+    if (!(qn > 1e-9)) return fail(err, errlen, CHL_E_RANGE, "attitude.q_ib: must be a non-zero quaternion");
+    int rc = chl_spacecraft_check(&c->sc, err, errlen);
+    if (rc) return rc;
+    for (int i = 0; i < c->n_coils; i++) {
+        if (!unit_axis(c->coil[i].axis_b)) return fail(err, errlen, CHL_E_RANGE, "coils.axis[%d]: must be a unit vector", i);
+        if (!(c->coil[i].max_dipole > 0)) return fail(err, errlen, CHL_E_RANGE, "coils.max_dipole_am2[%d]: must be > 0 A m^2", i);
+    }
+    for (int i = 0; i < c->n_wheels; i++) {
+        const chl_wheel_t *w = &c->wheel[i];
+        if (!unit_axis(w->axis_b)) return fail(err, errlen, CHL_E_RANGE, "wheels.axis[%d]: must be a unit vector", i);
+        if (!(w->J_w > 0)) return fail(err, errlen, CHL_E_RANGE, "wheels.inertia_kg_m2[%d]: must be > 0 kg m^2", i);
+        if (!(w->max_torque >= 0)) return fail(err, errlen, CHL_E_RANGE, "wheels.max_torque_nm[%d]: must be >= 0 N m", i);
+        if (!(w->max_speed > 0)) return fail(err, errlen, CHL_E_RANGE, "wheels.max_speed_rad_s[%d]: must be > 0 rad/s", i);
+        if (!(w->c_visc >= 0 && w->c_coulomb >= 0))
+            return fail(err, errlen, CHL_E_RANGE, "wheels.visc_nms[%d], wheels.coulomb_nm[%d]: must be >= 0", i, i);
+    }
+    for (int i = 0; i < c->n_ext; i++) {
+        const chl_ext_torque_t *e = &c->ext[i];
+        if (e->frame != CHL_FRAME_BODY && e->frame != CHL_FRAME_ECI && e->frame != CHL_FRAME_LVLH)
+            return fail(err, errlen, CHL_E_RANGE, "ext.frame[%d]: must be %d (body), %d (ECI) or %d (LVLH)", i,
+                        CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH);
+        if (!(e->duration_s >= 0 && e->t_start_s >= 0))
+            return fail(err, errlen, CHL_E_RANGE, "ext.t_start_s[%d], ext.duration_s[%d]: must be >= 0 s", i, i);
+    }
+    static const char *const sname[CHL_N_SENSORS] = { "mag", "gyro" };
+    static const char *const sfield[] = { "", "", "", "", "", "", "", "", "", "", "lsb", "count_range", "latency_us",
+                                          "noise_std", "bias" };
+    for (int i = 0; i < CHL_N_SENSORS; i++) {
+        if (!c->sensor[i].enabled) continue;
+        int e = sm_config_check(&c->sensor[i].sm);
+        if (e) {
+            int idx = -e;
+            const char *f = idx < (int)(sizeof sfield / sizeof sfield[0]) && sfield[idx][0] ? sfield[idx] : "bias";
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_%s: rejected by the sensor model (code %d)", sname[i], f, e);
+        }
+    }
+    /* The gyrostat inertia J_b - sum J_w a a^T must stay SPD (the wheels' spin inertia is part of J_b). */
+    double Js[3][3], Ji[3][3];
+    memcpy(Js, c->sc.J_b, sizeof Js);
+    for (int i = 0; i < c->n_wheels; i++)
+        for (int r = 0; r < 3; r++)
+            for (int s = 0; s < 3; s++) Js[r][s] -= c->wheel[i].J_w * c->wheel[i].axis_b[r] * c->wheel[i].axis_b[s];
+    if (c->n_wheels && chl_spd_inverse3(Js, Ji))
+        return fail(err, errlen, CHL_E_RANGE, "wheels.inertia_kg_m2: wheel spin inertias exceed the spacecraft inertia");
+    return CHL_OK;
+}

@@ -1,0 +1,504 @@
+/* The simulated satellite: orbit, environment, torques and RK4 attitude dynamics (see chl/sim.h). */
+#include <stdio.h>
+#include <string.h>
+#include "chl/sim.h"
+#include "chl/attitude.h"
+#include "chl/quat.h"
+#include "chl/status.h"
+#include "chl/torques.h"
+
+#define EARTH_ROT_REFRESH_S (CHL_EARTH_ROT_REFRESH_S / 2.0)
+#define SUN_REFRESH_S       (CHL_SUN_INTERP_VALID_S / 2.0)
+#define IGRF_REFRESH_S      86400.0   /* secular variation: < 0.2 nT per day */
+
+/* ---------------------------------------------------------------- orbit */
+
+static void refresh_teme_matrix(chl_sim_t *sim, double t)
+{
+    /* TEME -> GCRS is linear in r: its columns are the images of the unit vectors. */
+    chl_jd_t jd = chl_jd_add_seconds(sim->start_utc, t);
+    for (int j = 0; j < 3; j++) {
+        double e[3] = { 0, 0, 0 }, g[3];
+        e[j] = 1.0;
+        chl_teme_to_gcrs(jd, &sim->env.eop, e, NULL, g, NULL);
+        for (int i = 0; i < 3; i++) sim->orb.M_tg[i][j] = g[i];
+    }
+    sim->orb.t_frame_next_s = t + sim->cfg.frame_dt_s;
+}
+
+/* SGP4 at sim time t, in GCRS, m and m/s. Returns 0 or the SGP4 code. */
+static int sgp4_gcrs(chl_sim_t *sim, double t, double r[3], double v[3])
+{
+    double rk[3], vk[3];
+    int rc = chl_sgp4(&sim->orb.sgp4, sim->orb.tsince0_min + t / 60.0, rk, vk);
+    if (rc != 0 && rc != CHL_SGP4_E_DECAYED) return rc;
+    if (t >= sim->orb.t_frame_next_s) refresh_teme_matrix(sim, t);
+    chl_mv3(sim->orb.M_tg, rk, r);
+    chl_mv3(sim->orb.M_tg, vk, v);
+    for (int i = 0; i < 3; i++) { r[i] *= 1e3; v[i] *= 1e3; }
+    return rc;
+}
+
+static int set_node(chl_sim_t *sim, int k, double t)
+{
+    sim->orb.node_t[k] = t;
+    return sgp4_gcrs(sim, t, sim->orb.node_r[k], sim->orb.node_v[k]);
+}
+
+/* Coefficients of the cubic Hermite interpolant on [node 0, node 1], in s = (t - t0) / h:
+ * r(s) = c0 + c1 s + c2 s^2 + c3 s^3, matching r and h v at both nodes. */
+static void hermite_coefficients(chl_sim_orbit_t *o, double h)
+{
+    for (int i = 0; i < 3; i++) {
+        double r0 = o->node_r[0][i], r1 = o->node_r[1][i], hv0 = h * o->node_v[0][i], hv1 = h * o->node_v[1][i];
+        o->herm[i][0] = r0;
+        o->herm[i][1] = hv0;
+        o->herm[i][2] = 3.0 * (r1 - r0) - 2.0 * hv0 - hv1;
+        o->herm[i][3] = 2.0 * (r0 - r1) + hv0 + hv1;
+    }
+}
+
+/* Orbit at sim time t: SGP4 directly, or the cubic Hermite interpolant of r (with v its derivative)
+ * between SGP4 nodes sgp4_dt_s apart. Returns 0 or the SGP4 code. */
+static int orbit_at(chl_sim_t *sim, double t, double r[3], double v[3])
+{
+    double h = sim->cfg.sgp4_dt_s;
+    if (h <= 0) return sgp4_gcrs(sim, t, r, v);
+    chl_sim_orbit_t *o = &sim->orb;
+    while (t > o->node_t[1]) {
+        o->node_t[0] = o->node_t[1];
+        memcpy(o->node_r[0], o->node_r[1], sizeof o->node_r[0]);
+        memcpy(o->node_v[0], o->node_v[1], sizeof o->node_v[0]);
+        int rc = set_node(sim, 1, o->node_t[0] + h);
+        if (rc && rc != CHL_SGP4_E_DECAYED) return rc;
+        hermite_coefficients(o, h);
+    }
+    double s = (t - o->node_t[0]) / h, ih = 1.0 / h;
+    for (int i = 0; i < 3; i++) {
+        const double *c = o->herm[i];
+        r[i] = c[0] + s * (c[1] + s * (c[2] + s * c[3]));
+        v[i] = (c[1] + s * (2.0 * c[2] + s * 3.0 * c[3])) * ih;
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------- environment */
+
+/* Height above the WGS-84 ellipsoid without trigonometric calls: Bowring's latitude (one step, with sines and
+ * cosines from tangents), then h = p cos(phi) + z sin(phi) - a sqrt(1 - e^2 sin^2 phi). Agrees with
+ * chl_ecef_to_geodetic (eraGc2gd) to < 1 mm from the surface to GEO (test_sim_environment.py). */
+static double wgs84_height(const double r[3])
+{
+    static const double a = 6378137.0, f = 1.0 / 298.257223563;
+    const double b = a * (1 - f), e2 = f * (2 - f), ep2 = e2 / (1 - e2);
+    double p = sqrt(r[0] * r[0] + r[1] * r[1]), z = r[2];
+    if (p < 1e-3) return fabs(z) - b;
+    double t = z * a / (p * b), c = 1.0 / sqrt(1.0 + t * t), sn = t * c;
+    double num = z + ep2 * b * sn * sn * sn, den = p - e2 * a * c * c * c;
+    double rr = sqrt(num * num + den * den), sphi = num / rr, cphi = den / rr;
+    return p * cphi + z * sphi - a * sqrt(1.0 - e2 * sphi * sphi);
+}
+
+static void environment_at(chl_sim_t *sim, double t)
+{
+    chl_sim_env_t *e = &sim->env;
+    chl_sim_state_t *st = &sim->st;
+    chl_jd_t jd = st->jd_utc;
+    if (t >= e->t_er_next_s) {
+        chl_earth_rot_init(&e->er, jd, &e->eop);
+        e->t_er_next_s = t + EARTH_ROT_REFRESH_S;
+    }
+    if (t >= e->t_sun_next_s) {
+        chl_sun_interp_init(&e->sun, jd);
+        e->t_sun_next_s = t + SUN_REFRESH_S;
+    }
+    if (t >= sim->t_igrf_next_s) {
+        chl_igrf_coef_at((chl_igrf_model_t)sim->cfg.igrf_model, chl_decimal_year(jd), &e->igrf);
+        e->igrf.nmax = sim->cfg.igrf_nmax;
+        sim->t_igrf_next_s = t + IGRF_REFRESH_S;
+    }
+    chl_gcrs_to_itrs_matrix(&e->er, jd, e->R_ei);
+    chl_mv3(e->R_ei, st->r_eci, st->r_ecef);
+    double b_ecef[3];
+    chl_igrf_eval_ecef(&e->igrf, st->r_ecef, b_ecef);
+    chl_mtv3(e->R_ei, b_ecef, st->b_eci);
+    chl_sun_interp_eval(&e->sun, jd, e->r_sun_m);
+    double s[3] = { e->r_sun_m[0] - st->r_eci[0], e->r_sun_m[1] - st->r_eci[1], e->r_sun_m[2] - st->r_eci[2] };
+    st->sun_dist_m = chl_norm3(s);
+    for (int i = 0; i < 3; i++) st->sun_eci[i] = s[i] / st->sun_dist_m;
+    st->eclipse = chl_eclipse_fraction(st->r_eci, e->r_sun_m);
+    if (e->atm.model == CHL_ATM_NRLMSISE00) {   /* needs the geodetic place and the date */
+        double lat, lon;
+        chl_ecef_to_geodetic(st->r_ecef, &lat, &lon, &st->alt_m);
+        st->rho = chl_atm_density_geodetic(&e->atm, jd, lat, lon, st->alt_m, st->r_eci, e->r_sun_m);
+    } else {
+        st->alt_m = wgs84_height(st->r_ecef);
+        st->rho = chl_atm_density(&e->atm, st->r_eci, e->r_sun_m, st->alt_m);
+    }
+}
+
+/* ---------------------------------------------------------------- dynamics */
+
+/* Inputs held constant over one step (zero-order hold), in ECI or body. */
+typedef struct {
+    double zen_i[3], vrel_i[3], s_i[3], b_i[3]; /* ECI: zenith unit, relative wind, Sun unit, field */
+    double k_gg;                                /* 3 mu / r^3 */
+    double P_srp, rho;
+    double m_b[3];                              /* coil + residual dipole, body (only what is enabled) */
+    double m_coil_b[3];
+    double T_ext_b[3], T_ext_i[3];
+    int have_dipole, have_ext;                  /* skip the zero terms (the common case) */
+    double wheel_cmd[CHL_MAX_WHEELS];
+} step_inputs_t;
+
+/* Torques per source at attitude q, rate w, wheel momenta h. rec (may be NULL) records each source. */
+static void derivative(const chl_sim_t *sim, const step_inputs_t *in, const double q[4], const double w[3],
+                       const double *hw, double qd[4], double wd[3], double *hwd, chl_sim_state_t *rec)
+{
+    const chl_sim_config_t *c = &sim->cfg;
+    double Rs[3][3], v[3], T[3] = { 0, 0, 0 }, t[3];
+    const double (*R)[3] = Rs;
+    if (q == sim->st.q_ib) R = sim->R_ib;       /* stage 1: R(q) of the current state, from body_outputs */
+    else chl_quat_to_dcm(q, Rs);
+    if (c->use_gg) {
+        chl_mtv3(R, in->zen_i, v);
+        chl_torque_gg_unit(c->sc.J_b, v, in->k_gg, t);
+        for (int i = 0; i < 3; i++) T[i] += t[i];
+        if (rec) memcpy(rec->T_gg, t, sizeof t);
+    }
+    if (c->use_aero) {
+        chl_mtv3(R, in->vrel_i, v);
+        chl_plates_aero(&sim->plates, in->rho, v, t, NULL);
+        for (int i = 0; i < 3; i++) T[i] += t[i];
+        if (rec) memcpy(rec->T_aero, t, sizeof t);
+    }
+    if (c->use_srp) {
+        chl_mtv3(R, in->s_i, v);
+        chl_plates_srp(&sim->plates, in->P_srp, v, t, NULL);
+        for (int i = 0; i < 3; i++) T[i] += t[i];
+        if (rec) memcpy(rec->T_srp, t, sizeof t);
+    }
+    if (in->have_dipole) {
+        double B_b[3];
+        chl_mtv3(R, in->b_i, B_b);
+        chl_torque_dipole(in->m_b, B_b, t);      /* coils and residual dipole together: one cross product */
+        for (int i = 0; i < 3; i++) T[i] += t[i];
+        if (rec) {
+            chl_torque_dipole(in->m_coil_b, B_b, rec->T_mtq);
+            for (int i = 0; i < 3; i++) rec->T_residual[i] = t[i] - rec->T_mtq[i];
+        }
+    } else if (rec) {
+        memset(rec->T_mtq, 0, sizeof rec->T_mtq);
+        memset(rec->T_residual, 0, sizeof rec->T_residual);
+    }
+    if (in->have_ext) {
+        chl_mtv3(R, in->T_ext_i, t);
+        for (int i = 0; i < 3; i++) { t[i] += in->T_ext_b[i]; T[i] += t[i]; }
+        if (rec) memcpy(rec->T_ext, t, sizeof t);
+    } else if (rec) {
+        memset(rec->T_ext, 0, sizeof rec->T_ext);
+    }
+    /* Wheels: u_i drives wheel i; the body feels -sum a_i u_i. */
+    double h_b[3] = { 0, 0, 0 }, u_b[3] = { 0, 0, 0 };
+    for (int k = 0; k < c->n_wheels; k++) {
+        const chl_wheel_t *wh = &c->wheel[k];
+        double speed = hw[k] / wh->J_w - chl_dot3(wh->axis_b, w);
+        double u = chl_wheel_torque(wh, in->wheel_cmd[k], speed);
+        hwd[k] = u;
+        for (int i = 0; i < 3; i++) { h_b[i] += wh->axis_b[i] * hw[k]; u_b[i] += wh->axis_b[i] * u; }
+    }
+    if (rec) {
+        for (int i = 0; i < 3; i++) { rec->T_wheels[i] = -u_b[i]; rec->T_total[i] = T[i] - u_b[i]; }
+    }
+    chl_quat_derivative(q, w, qd);
+    chl_euler_derivative(sim->Js, sim->Js_inv, w, h_b, T, u_b, wd);
+}
+
+static double *frame_sum(int frame, double *Tb, double *Ti, double *Tl)
+{
+    return frame == CHL_FRAME_ECI ? Ti : frame == CHL_FRAME_LVLH ? Tl : Tb;
+}
+
+static void ext_torque_inputs(const chl_sim_t *sim, double t, step_inputs_t *in)
+{
+    double Tb[3] = { 0, 0, 0 }, Ti[3] = { 0, 0, 0 }, Tl[3] = { 0, 0, 0 };
+    const double eps = 1e-9;   /* step times are k*dt: tolerate their rounding at window edges */
+    for (int k = 0; k < sim->cfg.n_ext; k++) {
+        const chl_ext_torque_t *e = &sim->cfg.ext[k];
+        if (t >= e->t_start_s - eps && t < e->t_start_s + e->duration_s - eps) {
+            double *d = frame_sum(e->frame, Tb, Ti, Tl);
+            for (int i = 0; i < 3; i++) d[i] += e->T[i];
+        }
+    }
+    double *d = frame_sum(sim->ext_frame, Tb, Ti, Tl);
+    for (int i = 0; i < 3; i++) d[i] += sim->ext_cmd[i];
+    if (Tl[0] != 0 || Tl[1] != 0 || Tl[2] != 0) {
+        double R_il[3][3], x[3];
+        chl_lvlh_dcm(sim->st.r_eci, sim->st.v_eci, R_il);
+        chl_mv3(R_il, Tl, x);
+        for (int i = 0; i < 3; i++) Ti[i] += x[i];
+    }
+    memcpy(in->T_ext_b, Tb, sizeof Tb);
+    memcpy(in->T_ext_i, Ti, sizeof Ti);
+}
+
+static void step_inputs(const chl_sim_t *sim, step_inputs_t *in)
+{
+    const chl_sim_state_t *st = &sim->st;
+    const chl_sim_config_t *c = &sim->cfg;
+    double r = chl_norm3(st->r_eci);
+    for (int i = 0; i < 3; i++) in->zen_i[i] = st->r_eci[i] / r;
+    in->k_gg = 3.0 * CHL_MU_EARTH / (r * r * r);
+    chl_atm_vrel(st->r_eci, st->v_eci, in->vrel_i);
+    memcpy(in->s_i, st->sun_eci, sizeof in->s_i);
+    memcpy(in->b_i, st->b_eci, sizeof in->b_i);
+    in->rho = st->rho;
+    in->P_srp = chl_srp_pressure(c->solar_flux_w_m2, st->sun_dist_m, st->eclipse);
+    chl_coils_dipole(c->coil, c->n_coils, sim->coil_cmd, sim->coil_on, in->m_coil_b);
+    for (int i = 0; i < 3; i++)
+        in->m_b[i] = in->m_coil_b[i] + (c->use_residual ? c->sc.residual_dipole_b[i] : 0.0);
+    in->have_dipole = in->m_b[0] != 0 || in->m_b[1] != 0 || in->m_b[2] != 0;
+    ext_torque_inputs(sim, st->t_s, in);
+    in->have_ext = 0;
+    for (int i = 0; i < 3; i++) in->have_ext |= in->T_ext_b[i] != 0 || in->T_ext_i[i] != 0;
+    memcpy(in->wheel_cmd, sim->wheel_cmd, sizeof in->wheel_cmd);
+}
+
+/* One RK4 step of (q, omega, h_w) with every torque evaluated at every stage. */
+static void rk4(chl_sim_t *sim, const step_inputs_t *in, double dt)
+{
+    chl_sim_state_t *st = &sim->st;
+    int nw = sim->cfg.n_wheels;
+    double kq[4][4], kw[4][3], kh[4][CHL_MAX_WHEELS], qs[4], ws[3], hs[CHL_MAX_WHEELS];
+    static const double c[4] = { 0.0, 0.5, 0.5, 1.0 };
+    for (int s = 0; s < 4; s++) {
+        if (s == 0) {   /* the state itself: derivative() then reuses R(q) of body_outputs */
+            derivative(sim, in, st->q_ib, st->omega_b, st->wheel_h, kq[0], kw[0], kh[0], st);
+            continue;
+        }
+        double a = c[s] * dt;
+        for (int i = 0; i < 4; i++) qs[i] = st->q_ib[i] + a * kq[s - 1][i];
+        for (int i = 0; i < 3; i++) ws[i] = st->omega_b[i] + a * kw[s - 1][i];
+        for (int i = 0; i < nw; i++) hs[i] = st->wheel_h[i] + a * kh[s - 1][i];
+        derivative(sim, in, qs, ws, hs, kq[s], kw[s], kh[s], NULL);
+    }
+    const double d6 = dt / 6.0;
+    for (int i = 0; i < 4; i++) st->q_ib[i] += d6 * (kq[0][i] + 2 * kq[1][i] + 2 * kq[2][i] + kq[3][i]);
+    for (int i = 0; i < 3; i++) st->omega_b[i] += d6 * (kw[0][i] + 2 * kw[1][i] + 2 * kw[2][i] + kw[3][i]);
+    for (int i = 0; i < nw; i++) st->wheel_h[i] += d6 * (kh[0][i] + 2 * kh[1][i] + 2 * kh[2][i] + kh[3][i]);
+    chl_quat_normalize(st->q_ib);
+}
+
+/* ---------------------------------------------------------------- outputs */
+
+static void body_outputs(chl_sim_t *sim)
+{
+    chl_sim_state_t *st = &sim->st;
+    const chl_sim_config_t *c = &sim->cfg;
+    double (*R)[3] = sim->R_ib, vrel_i[3];
+    chl_quat_to_dcm(st->q_ib, R);
+    chl_mtv3(R, st->b_eci, st->b_body);
+    chl_mtv3(R, st->sun_eci, st->sun_body);
+    chl_atm_vrel(st->r_eci, st->v_eci, vrel_i);
+    chl_mtv3(R, vrel_i, st->v_rel_b);
+    chl_mv3(sim->Js, st->omega_b, st->h_body);
+    for (int k = 0; k < c->n_wheels; k++) {
+        const chl_wheel_t *w = &c->wheel[k];
+        st->wheel_speed[k] = st->wheel_h[k] / w->J_w - chl_dot3(w->axis_b, st->omega_b);
+        for (int i = 0; i < 3; i++) st->h_body[i] += w->axis_b[i] * st->wheel_h[k];
+    }
+    chl_mv3(R, st->h_body, st->h_inertial);
+    st->energy_j = chl_rot_energy(c->sc.J_b, st->omega_b);
+    chl_coils_dipole(c->coil, c->n_coils, sim->coil_cmd, sim->coil_on, st->m_cmd);
+}
+
+/* Truth at the current time into the software sensors (zero-order hold until the next step). */
+static void push_sensor_truth(chl_sim_t *sim)
+{
+    const chl_sim_state_t *st = &sim->st;
+    const double *truth[CHL_N_SENSORS] = { st->b_body, st->omega_b };
+    for (int i = 0; i < CHL_N_SENSORS; i++) {
+        if (!sim->cfg.sensor[i].enabled) continue;
+        float x[3] = { (float)truth[i][0], (float)truth[i][1], (float)truth[i][2] };
+        sm_push_truth(&sim->sensor[i], st->t_us, x);
+    }
+}
+
+/* Orbit, environment (when due) and body-axis outputs at the current step. */
+static int update_at_current_time(chl_sim_t *sim, int env_due)
+{
+    chl_sim_state_t *st = &sim->st;
+    st->t_s = (double)st->step * sim->cfg.dt_s;
+    st->t_us = (uint64_t)(st->t_s * 1e6 + 0.5);
+    st->jd_utc = chl_jd_add_seconds(sim->start_utc, st->t_s);
+    int rc = orbit_at(sim, st->t_s, st->r_eci, st->v_eci);
+    if (rc) return rc;
+    if (env_due) environment_at(sim, st->t_s);
+    body_outputs(sim);
+    push_sensor_truth(sim);
+    return 0;
+}
+
+/* Evaluates and records every torque at the current state (as stage 1 of the next step would). */
+static void record_torques(chl_sim_t *sim)
+{
+    step_inputs_t in;
+    double qd[4], wd[3], hd[CHL_MAX_WHEELS];
+    chl_sim_state_t *st = &sim->st;
+    step_inputs(sim, &in);
+    derivative(sim, &in, st->q_ib, st->omega_b, st->wheel_h, qd, wd, hd, st);
+}
+
+/* ---------------------------------------------------------------- API */
+
+static int fail(char *err, size_t errlen, int code, const char *fmt, const char *a, const char *b)
+{
+    if (err && errlen) snprintf(err, errlen, fmt, a, b);
+    return code;
+}
+
+int chl_sim_init(chl_sim_t *sim, const chl_sim_config_t *cfg, char *err, size_t errlen)
+{
+    char msg[200];
+    if (!sim || !cfg) return fail(err, errlen, CHL_E_ARG, "chl_sim_init: NULL argument%s%s", "", "");
+    memset(sim, 0, sizeof *sim);
+    sim->ext_frame = CHL_FRAME_BODY;
+    int rc = chl_config_check(cfg, err, errlen);
+    if (rc) return rc;
+    sim->cfg = *cfg;
+    chl_sim_config_t *c = &sim->cfg;
+    rc = chl_tle_parse(c->tle_line1, c->tle_line2, &sim->orb.tle, msg, sizeof msg);
+    if (rc) return fail(err, errlen, rc, "orbit.tle_line1/orbit.tle_line2: %s%s", msg, "");
+    rc = chl_sgp4_init(&sim->orb.sgp4, &sim->orb.tle, c->opsmode);
+    if (rc) {
+        snprintf(msg, sizeof msg, "%d", rc);
+        return fail(err, errlen, CHL_E_RANGE, "orbit.tle_line1/orbit.tle_line2: SGP4 cannot propagate these elements "
+                    "(Vallado code %s)%s", msg, "");
+    }
+    sim->start_utc = (c->start_utc.jd1 == 0 && c->start_utc.jd2 == 0) ? sim->orb.tle.epoch_utc : c->start_utc;
+    sim->orb.tsince0_min = chl_jd_diff_seconds(sim->start_utc, sim->orb.tle.epoch_utc) / 60.0;
+    double year = chl_decimal_year(sim->start_utc);
+    chl_igrf_coef_t probe;
+    if (chl_igrf_coef_at((chl_igrf_model_t)c->igrf_model, year, &probe) != CHL_OK) {
+        snprintf(msg, sizeof msg, "%.3f", year);
+        return fail(err, errlen, CHL_E_RANGE, "env.igrf_model: the start date (year %s) is outside the model%s", msg, "");
+    }
+    sim->env.eop.dut1_s = c->dut1_s;
+    sim->env.eop.xp_rad = c->xp_rad;
+    sim->env.eop.yp_rad = c->yp_rad;
+    sim->env.atm.model = (chl_atm_model_t)c->atm_model;
+    sim->env.atm.f107 = c->f107;
+    sim->env.atm.hp_n = c->hp_n;
+    sim->env.atm.f107a = c->f107a;
+    sim->env.atm.ap = c->ap;
+    /* Gyrostat inertia and plate lever arms. */
+    memcpy(sim->Js, c->sc.J_b, sizeof sim->Js);
+    for (int k = 0; k < c->n_wheels; k++)
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) sim->Js[i][j] -= c->wheel[k].J_w * c->wheel[k].axis_b[i] * c->wheel[k].axis_b[j];
+    if (chl_spd_inverse3(sim->Js, sim->Js_inv))
+        return fail(err, errlen, CHL_E_RANGE, "spacecraft.inertia_kg_m2: not positive definite%s%s", "", "");
+    for (int k = 0; k < c->sc.n_plates; k++)
+        for (int i = 0; i < 3; i++) sim->r_cp[k][i] = c->sc.plate[k].r_cp_b[i] - c->sc.com_b[i];
+    chl_plates_prepare(&sim->plates, c->sc.plate, (const double (*)[3])sim->r_cp, c->sc.n_plates);
+    /* Initial state. */
+    chl_sim_state_t *st = &sim->st;
+    memcpy(st->q_ib, c->q_ib, sizeof st->q_ib);
+    chl_quat_normalize(st->q_ib);
+    memcpy(st->omega_b, c->omega_b, sizeof st->omega_b);
+    st->n_wheels = c->n_wheels;
+    for (int k = 0; k < c->n_wheels; k++)
+        st->wheel_h[k] = c->wheel[k].J_w * (c->wheel[k].speed0 + chl_dot3(c->wheel[k].axis_b, st->omega_b));
+    for (int i = 0; i < CHL_N_SENSORS; i++)
+        if (c->sensor[i].enabled && sm_init(&sim->sensor[i], &c->sensor[i].sm) != SM_OK)
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s: rejected by the sensor model%s", i ? "gyro" : "mag", "");
+    sim->orb.t_frame_next_s = 0;
+    sim->env.t_er_next_s = sim->env.t_sun_next_s = sim->t_igrf_next_s = 0;
+    if (c->sgp4_dt_s > 0) {
+        if ((rc = set_node(sim, 0, 0.0)) == 0) rc = set_node(sim, 1, c->sgp4_dt_s);
+        hermite_coefficients(&sim->orb, c->sgp4_dt_s);
+        if (rc && rc != CHL_SGP4_E_DECAYED)
+            return fail(err, errlen, CHL_E_RANGE, "orbit.tle_line1/orbit.tle_line2: SGP4 failed at the start%s%s", "", "");
+    }
+    if (update_at_current_time(sim, 1))
+        return fail(err, errlen, CHL_E_RANGE, "orbit.tle_line1/orbit.tle_line2: SGP4 failed at the start%s%s", "", "");
+    record_torques(sim);   /* torques at t = 0, so the state is complete before the first step */
+    sim->initialised = 1;
+    return CHL_OK;
+}
+
+void chl_sim_step(chl_sim_t *sim, uint32_t n)
+{
+    step_inputs_t in;
+    chl_sim_state_t *st = &sim->st;
+    for (uint32_t k = 0; k < n && sim->initialised && sim->status == 0; k++) {
+        step_inputs(sim, &in);
+        rk4(sim, &in, sim->cfg.dt_s);
+        st->step++;
+        int rc = update_at_current_time(sim, st->step % sim->cfg.env_every == 0);
+        if (rc) sim->status = rc;
+    }
+}
+
+const chl_sim_state_t *chl_sim_state(const chl_sim_t *sim) { return &sim->st; }
+int chl_sim_status(const chl_sim_t *sim) { return sim->initialised ? sim->status : CHL_E_STATE; }
+
+int chl_sim_set_coil(chl_sim_t *sim, int i, double dipole_am2, int on)
+{
+    if (i < 0 || i >= sim->cfg.n_coils || !isfinite(dipole_am2)) return CHL_E_ARG;
+    sim->coil_cmd[i] = dipole_am2;
+    sim->coil_on[i] = on != 0;
+    chl_coils_dipole(sim->cfg.coil, sim->cfg.n_coils, sim->coil_cmd, sim->coil_on, sim->st.m_cmd);
+    return CHL_OK;
+}
+
+int chl_sim_set_wheel(chl_sim_t *sim, int i, double torque_nm)
+{
+    if (i < 0 || i >= sim->cfg.n_wheels || !isfinite(torque_nm)) return CHL_E_ARG;
+    sim->wheel_cmd[i] = torque_nm;
+    return CHL_OK;
+}
+
+int chl_sim_set_external_torque(chl_sim_t *sim, int frame, const double T[3])
+{
+    if ((frame != CHL_FRAME_BODY && frame != CHL_FRAME_ECI && frame != CHL_FRAME_LVLH) || !T) return CHL_E_ARG;
+    for (int i = 0; i < 3; i++)
+        if (!isfinite(T[i])) return CHL_E_ARG;
+    sim->ext_frame = frame;
+    memcpy(sim->ext_cmd, T, sizeof sim->ext_cmd);
+    return CHL_OK;
+}
+
+int chl_sim_set_attitude(chl_sim_t *sim, const double q[4], const double w[3])
+{
+    double qn[4] = { q[0], q[1], q[2], q[3] };
+    if (!(chl_quat_normalize(qn) > 1e-12)) return CHL_E_RANGE;
+    for (int i = 0; i < 3; i++)
+        if (!isfinite(w[i])) return CHL_E_RANGE;
+    memcpy(sim->st.q_ib, qn, sizeof qn);
+    memcpy(sim->st.omega_b, w, sizeof sim->st.omega_b);
+    body_outputs(sim);
+    record_torques(sim);
+    return CHL_OK;
+}
+
+sm_state_t *chl_sim_sensor(chl_sim_t *sim, int which)
+{
+    if (which < 0 || which >= CHL_N_SENSORS || !sim->cfg.sensor[which].enabled) return NULL;
+    return &sim->sensor[which];
+}
+
+int chl_sim_sensor_read(chl_sim_t *sim, int which, int32_t counts[3], uint64_t *t_sample_us)
+{
+    sm_state_t *s = chl_sim_sensor(sim, which);
+    if (!s) return CHL_E_ARG;
+    return sm_sample(s, sim->st.t_us, counts, t_sample_us);
+}
+
+void chl_sim_jd_utc(const chl_sim_t *sim, double jd[2])
+{
+    jd[0] = sim->st.jd_utc.jd1;
+    jd[1] = sim->st.jd_utc.jd2;
+}
+
+void *chl_sim_sensor_ptr(chl_sim_t *sim, int which) { return chl_sim_sensor(sim, which); }
