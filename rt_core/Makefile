@@ -11,7 +11,7 @@ OUT := build/$(TRIPLE)
 OPT ?= -O2
 CFLAGS ?= $(OPT) -g
 CFLAGS += -std=c11 -Wall -Wextra -Wshadow -Wno-unused-parameter -Werror=implicit-function-declaration \
-          -D_GNU_SOURCE -Iinclude -I../protocol/c -I../firmware/lib/sensor_model -MMD -MP
+          -D_GNU_SOURCE -Iinclude -Irt -I../protocol/c -I../firmware/lib/sensor_model -MMD -MP
 ifeq ($(CROSS),)
 LDLIBS := -lerfa -lm -lpthread
 else
@@ -22,6 +22,9 @@ endif
 
 LIB_SRC := $(wildcard src/*.c) $(wildcard ../firmware/lib/sensor_model/*.c) $(wildcard ../protocol/c/*.c)
 LIB_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(subst ../,ext/,$(LIB_SRC)))
+# classrt's real-time pieces (rt/, prefix crt_) form their own archive, linked by classrt and the C tests.
+RT_SRC := $(wildcard rt/*.c)
+RT_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(RT_SRC))
 APP_SRC := $(wildcard app/*.c)
 APP_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(APP_SRC))
 TEST_SRC := $(wildcard tests/c/test_*.c)
@@ -44,12 +47,16 @@ $(OUT)/libchl.a: $(LIB_OBJ)
 	@mkdir -p $(dir $@)
 	rm -f $@ && $(AR) rcs $@ $^
 
-$(OUT)/classrt: $(APP_OBJ) $(OUT)/libchl.a
-	$(CC) $(LDFLAGS) -o $@ $(APP_OBJ) $(OUT)/libchl.a $(LDLIBS)
-
-$(OUT)/tests/%: tests/c/%.c $(OUT)/libchl.a
+$(OUT)/libcrt.a: $(RT_OBJ)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Itests/c -o $@ $< $(OUT)/libchl.a $(LDLIBS)
+	rm -f $@ && $(AR) rcs $@ $^
+
+$(OUT)/classrt: $(APP_OBJ) $(OUT)/libcrt.a $(OUT)/libchl.a
+	$(CC) $(LDFLAGS) -o $@ $(APP_OBJ) $(OUT)/libcrt.a $(OUT)/libchl.a $(LDLIBS)
+
+$(OUT)/tests/%: tests/c/%.c $(OUT)/libchl.a $(OUT)/libcrt.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Itests/c -o $@ $< $(OUT)/libcrt.a $(OUT)/libchl.a $(LDLIBS)
 
 # Runs every C test; each prints its own result line and exits non-zero on failure.
 test: $(TEST_BIN)

@@ -1,0 +1,57 @@
+/* app.h: the state of one classrt process, shared by the session handling and the two modes. */
+#ifndef CRT_APP_H
+#define CRT_APP_H
+
+#include <signal.h>
+#include <stdatomic.h>
+#include <stdint.h>
+
+#include "chl/sim.h"
+#include "crt_ring.h"
+#include "crt_sched.h"
+#include "crt_stats.h"
+#include "engine.h"
+#include "links.h"
+#include "options.h"
+
+#define CRT_CONFIG_MAX (256 * 1024)
+
+typedef struct {
+    crt_opts_t *o;
+    crt_io_t io;
+    crt_engine_t eng;
+    chl_sim_config_t cfg;
+    int configured;        /* cfg holds a valid configuration */
+    int started;           /* the engine is initialised and running */
+    volatile sig_atomic_t stop; /* STOP received, a signal, or the run is over */
+    int exit_code;
+    char *cfg_text;        /* CONFIG upload being assembled */
+    uint32_t cfg_len, cfg_total;
+    crt_stats_t stats;
+    char policy[32];
+    uint64_t events_sent;
+    int serial_opened;     /* opts.serial[0 .. serial_opened-1] are open */
+    /* real-time mode: the rings between the I/O thread and the real-time thread */
+    crt_ring_t cmd_ring, out_ring;
+    _Atomic int rt_stop, rt_done;
+    _Atomic uint64_t rt_sim_us;   /* simulation time published by the real-time thread */
+} crt_app_t;
+
+/* Reads and applies a flat configuration text (physics and classrt keys); 0 or -1 with err. */
+int crt_app_load_config(crt_app_t *a, const char *text, char *err, size_t errlen);
+/* Frames every mode handles the same way (HELLO, HEARTBEAT, CONFIG_CHUNK, role checks).
+ * Returns 1 when the frame was handled (or refused), 0 when the mode should handle it. */
+int crt_session_common(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *f, uint64_t now_us);
+/* Link-loss callback for crt_io (emits EVENT through the engine's emit path). */
+void crt_session_link_event(void *ctx, int conn, int went_silent);
+/* Opens the serial links of the configuration not opened yet; 0 or -1 (message printed). */
+int crt_app_open_serial(crt_app_t *a);
+void crt_app_info(const crt_app_t *a, const char *fmt, ...);
+
+int crt_run_lockstep(crt_app_t *a);
+int crt_run_realtime(crt_app_t *a);
+int crt_selftest(void);
+/* Writes --stats FILE. */
+int crt_app_write_stats(crt_app_t *a, const char *mode);
+
+#endif

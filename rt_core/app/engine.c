@@ -1,0 +1,284 @@
+/* engine.c: see engine.h. */
+#include "engine.h"
+
+#include "chp.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+typedef struct {
+    crt_engine_t *e;
+    int publish_each; /* 1: outputs after every step (lockstep); 0: after the last one (real time) */
+} step_ctx_t;
+
+uint64_t crt_engine_time_us(const crt_engine_t *e)
+{
+    return e->ls.t_us;
+}
+
+static void emit_frame(crt_engine_t *e, unsigned dest, uint8_t id, const uint8_t *payload, size_t len)
+{
+    uint8_t out[CHP_MAX_FRAME];
+    int n = chp_encode(id, e->seq++, e->ls.t_us, payload, len, out, sizeof out);
+    if (n > 0 && e->emit)
+        e->emit(e->emit_ctx, dest, out, (size_t)n);
+}
+
+void crt_engine_emit_event(crt_engine_t *e, uint8_t kind, int32_t code, float value, const char *detail)
+{
+    chp_event_t ev;
+    memset(&ev, 0, sizeof ev);
+    ev.kind = kind;
+    ev.code = code;
+    ev.value = value;
+    memcpy(ev.detail, detail, strnlen(detail, sizeof ev.detail));
+    uint8_t p[CHP_EVENT_LEN];
+    chp_event_pack(&ev, p);
+    emit_frame(e, CRT_DEST_TELEMETRY, CHP_EVENT_ID, p, sizeof p);
+}
+
+static void f3(float d[3], const double s[3])
+{
+    for (int i = 0; i < 3; i++)
+        d[i] = (float)s[i];
+}
+
+void crt_engine_emit_state(crt_engine_t *e, unsigned dest)
+{
+    const chl_sim_state_t *s = chl_sim_state(&e->sim);
+    chp_state_t m;
+    memset(&m, 0, sizeof m);
+    memcpy(m.q_ib, s->q_ib, sizeof m.q_ib);
+    f3(m.omega_b, s->omega_b);
+    memcpy(m.r_eci, s->r_eci, sizeof m.r_eci);
+    memcpy(m.v_eci, s->v_eci, sizeof m.v_eci);
+    f3(m.B_b, s->b_body);
+    f3(m.s_b, s->sun_body);
+    m.eclipse = (float)s->eclipse;
+    m.density = (float)s->rho;
+    f3(m.T_gg, s->T_gg);
+    f3(m.T_aero, s->T_aero);
+    f3(m.T_srp, s->T_srp);
+    f3(m.T_res, s->T_residual);
+    f3(m.T_mtq, s->T_mtq);
+    f3(m.T_rw, s->T_wheels);
+    f3(m.m_cmd, s->m_cmd);
+    for (int i = 0; i < 4; i++)
+        m.wheel_speed[i] = i < s->n_wheels ? (float)s->wheel_speed[i] : NAN;
+    m.step_count = (uint32_t)s->step;
+    m.deadline_misses = e->deadline_misses;
+    m.last_compute_us = e->last_compute_us;
+    m.last_wake_latency_us = e->last_wake_latency_us;
+    uint8_t p[CHP_STATE_LEN];
+    chp_state_pack(&m, p);
+    emit_frame(e, dest, CHP_STATE_ID, p, sizeof p);
+}
+
+static void emit_truth(crt_engine_t *e)
+{
+    const chl_sim_state_t *s = chl_sim_state(&e->sim);
+    chp_truth_t t;
+    uint8_t p[CHP_TRUTH_LEN];
+    memset(&t, 0, sizeof t);
+    t.sample_time_us = s->t_us;
+    t.sensor_id = 0;
+    t.kind = CHP_SENSOR_KIND_MAGNETOMETER;
+    f3(t.value, s->b_body);
+    chp_truth_pack(&t, p);
+    emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_SENSOR_EMULATOR), CHP_TRUTH_ID, p, sizeof p);
+    t.sensor_id = 1;
+    t.kind = CHP_SENSOR_KIND_GYROSCOPE;
+    f3(t.value, s->omega_b);
+    chp_truth_pack(&t, p);
+    emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_SENSOR_EMULATOR), CHP_TRUTH_ID, p, sizeof p);
+    chp_helmholtz_setpoint_t h;
+    f3(h.B, s->b_body);
+    uint8_t q[CHP_HELMHOLTZ_SETPOINT_LEN];
+    chp_helmholtz_setpoint_pack(&h, q);
+    emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_HELMHOLTZ), CHP_HELMHOLTZ_SETPOINT_ID, q, sizeof q);
+}
+
+/* Software sensors (sensors.*_enabled): every new sample goes to the flight-computer links. */
+static void emit_sensors(crt_engine_t *e)
+{
+    for (int w = 0; w < CHL_N_SENSORS; w++) {
+        if (!e->sim.cfg.sensor[w].enabled)
+            continue;
+        chp_sensor_t m;
+        memset(&m, 0, sizeof m);
+        uint64_t ts = 0;
+        int r = chl_sim_sensor_read(&e->sim, w, m.raw, &ts);
+        if (r != SM_NEW && r != SM_OVERRUN)
+            continue;
+        m.sensor_id = (uint8_t)w;
+        m.kind = w == CHL_SENSOR_MAG ? CHP_SENSOR_KIND_MAGNETOMETER : CHP_SENSOR_KIND_GYROSCOPE;
+        m.status = sm_flags(chl_sim_sensor(&e->sim, w));
+        m.sample_time_us = ts;
+        uint8_t p[CHP_SENSOR_LEN];
+        chp_sensor_pack(&m, p);
+        emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_FC), CHP_SENSOR_ID, p, sizeof p);
+    }
+}
+
+/* FAULT for a software sensor (sensor_id 0 = magnetometer, 1 = gyroscope, 255 = all). */
+static void apply_fault(crt_engine_t *e, const uint8_t *payload)
+{
+    chp_fault_t f;
+    chp_fault_unpack(&f, payload);
+    for (int w = 0; w < CHL_N_SENSORS; w++) {
+        sm_state_t *st = chl_sim_sensor(&e->sim, w);
+        if (!st || (f.sensor_id != 255 && f.sensor_id != w))
+            continue;
+        int r = sm_fault_command(st, f.kind, f.axis_mask, f.value, f.factor, f.start_us, f.duration_us, e->ls.t_us);
+        crt_engine_emit_event(e, r ? CHP_EVENT_KIND_PROTOCOL_ERROR : (f.kind ? CHP_EVENT_KIND_FAULT_INJECTED
+                                                                             : CHP_EVENT_KIND_FAULT_CLEARED),
+                              w, NAN, r ? "FAULT refused by the sensor model" : "software sensor fault");
+    }
+}
+
+static void zero_actuators(crt_engine_t *e)
+{
+    for (int i = 0; i < e->sim.cfg.n_coils; i++)
+        chl_sim_set_coil(&e->sim, i, 0.0, 0);
+    for (int i = 0; i < e->sim.cfg.n_wheels; i++)
+        chl_sim_set_wheel(&e->sim, i, 0.0);
+}
+
+static void apply_actuator(crt_engine_t *e, const uint8_t *payload)
+{
+    chp_actuator_t a;
+    chp_actuator_unpack(&a, payload);
+    if (a.coil_mode != CHP_COIL_MODE_DIPOLE || a.wheel_mode == CHP_WHEEL_MODE_SPEED) {
+        /* no coil turns/area or wheel speed loop in the model: refuse rather than guess */
+        e->commands_refused++;
+        crt_engine_emit_event(e, CHP_EVENT_KIND_PROTOCOL_ERROR, CHP_ACTUATOR_ID, NAN,
+                              "ACTUATOR: only dipole coils, torque wheels");
+        return;
+    }
+    for (int i = 0; i < e->sim.cfg.n_coils && i < 6; i++)
+        chl_sim_set_coil(&e->sim, i, a.coil[i], (a.coil_mask >> i) & 1);
+    for (int i = 0; i < e->sim.cfg.n_wheels && i < 4; i++)
+        if ((a.wheel_mask >> i) & 1)
+            chl_sim_set_wheel(&e->sim, i, a.wheel_mode == CHP_WHEEL_MODE_TORQUE ? a.wheel[i] : 0.0);
+    crt_cmd_hold_set(&e->act_hold, e->ls.t_us);
+}
+
+static void apply_ext_torque(crt_engine_t *e, const uint8_t *payload)
+{
+    chp_ext_torque_t x;
+    chp_ext_torque_unpack(&x, payload);
+    double T[3] = {x.torque[0], x.torque[1], x.torque[2]};
+    int frame = x.frame == CHP_TORQUE_FRAME_ECI ? CHL_FRAME_ECI : CHL_FRAME_BODY;
+    chl_sim_set_external_torque(&e->sim, frame, T);
+    if (x.duration_us) { /* the end of the pulse is itself a queued command: same step in both modes */
+        chp_ext_torque_t z;
+        memset(&z, 0, sizeof z);
+        z.frame = x.frame;
+        uint8_t p[CHP_EXT_TORQUE_LEN];
+        chp_ext_torque_pack(&z, p);
+        crt_engine_submit(e, e->ls.t_us + x.duration_us, CHP_EXT_TORQUE_ID, p, sizeof p);
+    }
+}
+
+static void apply_cmd(void *ctx, uint64_t t_us, const void *data, size_t len)
+{
+    crt_engine_t *e = ((step_ctx_t *)ctx)->e;
+    const uint8_t *d = data;
+    (void)t_us;
+    if (len < 1)
+        return;
+    e->commands_applied++;
+    if (d[0] == CHP_ACTUATOR_ID && len == 1 + CHP_ACTUATOR_LEN)
+        apply_actuator(e, d + 1);
+    else if (d[0] == CHP_EXT_TORQUE_ID && len == 1 + CHP_EXT_TORQUE_LEN)
+        apply_ext_torque(e, d + 1);
+    else if (d[0] == CHP_FAULT_ID && len == 1 + CHP_FAULT_LEN)
+        apply_fault(e, d + 1);
+}
+
+static void after_step(crt_engine_t *e, int publish)
+{
+    if (crt_cmd_hold_expired(&e->act_hold, e->ls.t_us)) {
+        zero_actuators(e);
+        e->actuator_timeouts++;
+        crt_engine_emit_event(e, CHP_EVENT_KIND_LINK_LOSS, CHP_ACTUATOR_ID, NAN, "actuator timeout: zeroed");
+    }
+    if (chl_sim_status(&e->sim) && !e->sim_error_reported) {
+        e->sim_error_reported = 1;
+        crt_engine_emit_event(e, CHP_EVENT_KIND_SIM_ERROR, chl_sim_status(&e->sim), NAN, "orbit model failed");
+    }
+    if (publish && e->ls.steps % e->truth_every == 0)
+        emit_truth(e);
+    if (publish)
+        emit_sensors(e);
+}
+
+static void step_fn(void *ctx, uint32_t n)
+{
+    step_ctx_t *c = ctx;
+    crt_engine_t *e = c->e;
+    if (c->publish_each) {
+        for (uint32_t i = 0; i < n; i++) {
+            chl_sim_step(&e->sim, 1);
+            e->ls.t_us += e->dt_us; /* crt_ls adds the chunk after we return: keep time right per step */
+            e->ls.steps++;
+            after_step(e, 1);
+        }
+        e->ls.t_us -= (uint64_t)n * e->dt_us;
+        e->ls.steps -= n;
+    } else {
+        chl_sim_step(&e->sim, n);
+        e->ls.t_us += (uint64_t)n * e->dt_us;
+        e->ls.steps += n;
+        after_step(e, 1);
+        e->ls.t_us -= (uint64_t)n * e->dt_us;
+        e->ls.steps -= n;
+    }
+}
+
+int crt_engine_submit(crt_engine_t *e, uint64_t stamp_us, uint8_t id, const uint8_t *payload, size_t len)
+{
+    uint8_t buf[CRT_LS_CMD_BYTES];
+    if (len + 1 > sizeof buf)
+        return CRT_LS_E_SIZE;
+    buf[0] = id;
+    memcpy(buf + 1, payload, len);
+    int r = crt_ls_submit(&e->ls, stamp_us, buf, len + 1);
+    if (r)
+        e->commands_refused++;
+    return r;
+}
+
+int crt_engine_advance_to(crt_engine_t *e, uint64_t target_us, uint64_t *reached_us)
+{
+    step_ctx_t c = {e, 1};
+    return crt_ls_advance(&e->ls, target_us, step_fn, apply_cmd, &c, reached_us);
+}
+
+void crt_engine_advance_steps(crt_engine_t *e, uint64_t n)
+{
+    step_ctx_t c = {e, 0};
+    crt_ls_advance_steps(&e->ls, n, step_fn, apply_cmd, &c);
+}
+
+int crt_engine_init(crt_engine_t *e, const chl_sim_config_t *cfg, uint32_t telemetry_every, uint32_t truth_every,
+                    double actuator_timeout_s, crt_emit_fn emit, void *ctx, char *err, size_t errlen)
+{
+    memset(e, 0, sizeof *e);
+    double dt_us = cfg->dt_s * 1e6;
+    if (fabs(dt_us - floor(dt_us + 0.5)) > 1e-6 || dt_us < 1) {
+        snprintf(err, errlen, "sim.dt_s: %g s is not a whole number of microseconds", cfg->dt_s);
+        return -1;
+    }
+    if (chl_sim_init(&e->sim, cfg, err, errlen) != 0)
+        return -1;
+    e->dt_us = (uint64_t)floor(dt_us + 0.5);
+    crt_ls_init(&e->ls, e->dt_us, 0);
+    crt_cmd_hold_init(&e->act_hold, (uint64_t)(actuator_timeout_s * 1e6));
+    e->telemetry_every = telemetry_every ? telemetry_every : 1;
+    e->truth_every = truth_every ? truth_every : 1;
+    e->emit = emit;
+    e->emit_ctx = ctx;
+    return 0;
+}

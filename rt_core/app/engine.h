@@ -1,0 +1,53 @@
+/* engine.h: the simulation as classrt runs it, identical in both modes (only the pacing differs):
+ * the physics (chl_sim_t), the lockstep command queue (commands apply at their grid time), the actuator
+ * hold timeout, and the frames produced each step (STATE, TRUTH, HELMHOLTZ_SETPOINT, EVENT), handed
+ * to an emit callback: the real-time thread pushes them into its ring, lockstep sends them directly.
+ * No allocation and no I/O here, so the real-time thread can call all of it. */
+#ifndef CRT_ENGINE_H
+#define CRT_ENGINE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "chl/sim.h"
+#include "crt_link.h"
+#include "crt_lockstep.h"
+
+/* destination of an emitted frame: a set of roles, or one connection */
+#define CRT_DEST_ROLE(r) (1u << (r))
+#define CRT_DEST_TELEMETRY (CRT_DEST_ROLE(0) | CRT_DEST_ROLE(1)) /* controller + observers */
+
+typedef void (*crt_emit_fn)(void *ctx, unsigned dest_roles, const uint8_t *frame, size_t len);
+
+typedef struct {
+    chl_sim_t sim;
+    crt_lockstep_t ls;
+    crt_cmd_hold_t act_hold;
+    uint64_t dt_us;
+    uint32_t telemetry_every, truth_every;
+    uint16_t seq;
+    crt_emit_fn emit;
+    void *emit_ctx;
+    /* loop figures carried in STATE */
+    uint32_t deadline_misses, last_compute_us, last_wake_latency_us;
+    uint64_t commands_applied, commands_refused, actuator_timeouts;
+    int sim_error_reported;
+} crt_engine_t;
+
+/* Initialises the physics from a parsed configuration. 0 or -1 with err. */
+int crt_engine_init(crt_engine_t *e, const chl_sim_config_t *cfg, uint32_t telemetry_every, uint32_t truth_every,
+                    double actuator_timeout_s, crt_emit_fn emit, void *ctx, char *err, size_t errlen);
+/* Queues a command frame (id + payload) stamped stamp_us; it applies at the first grid time >= stamp
+ * and >= now. Returns 0 or a CRT_LS_E_* code. */
+int crt_engine_submit(crt_engine_t *e, uint64_t stamp_us, uint8_t id, const uint8_t *payload, size_t len);
+/* Lockstep: advance to target_us with per-step outputs; returns the CRT_LS_* status. */
+int crt_engine_advance_to(crt_engine_t *e, uint64_t target_us, uint64_t *reached_us);
+/* Real time: advance n steps; only the last step's outputs are published (abandoned releases publish
+ * nothing, see rt/DESIGN.md). */
+void crt_engine_advance_steps(crt_engine_t *e, uint64_t n);
+/* Emits a STATE frame of the current state. */
+void crt_engine_emit_state(crt_engine_t *e, unsigned dest);
+void crt_engine_emit_event(crt_engine_t *e, uint8_t kind, int32_t code, float value, const char *detail);
+uint64_t crt_engine_time_us(const crt_engine_t *e);
+
+#endif

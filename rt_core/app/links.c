@@ -1,0 +1,399 @@
+/* links.c: see links.h. */
+#include "links.h"
+
+#include "crt_serial.h"
+#include "crt_tcp.h"
+#include "crt_time.h"
+#include "engine.h"
+#include "options.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define TCP_OUT_CAP (1u << 20)  /* 1 MiB: > 10 s of 200 Hz STATE, so a client never loses telemetry */
+#define SERIAL_OUT_CAP (1u << 16)
+
+void crt_io_init(crt_io_t *io, crt_frame_fn on_frame, crt_linkev_fn on_link, void *ctx)
+{
+    memset(io, 0, sizeof *io);
+    io->lfd = -1;
+    io->log_fd = -1;
+    io->controller = -1;
+    io->on_frame = on_frame;
+    io->on_link = on_link;
+    io->ctx = ctx;
+    io->start_ns = crt_now_ns();
+    io->hb_next_ns = io->start_ns;
+    for (int i = 0; i < CRT_MAX_CONN; i++)
+        io->c[i].fd = -1;
+}
+
+static int new_conn(crt_io_t *io, int fd, int is_tcp, size_t cap)
+{
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_conn_t *c = &io->c[i];
+        if (c->used)
+            continue;
+        uint8_t *keep = c->out_cap >= cap ? c->out : NULL;
+        if (!keep) {
+            free(c->out);
+            keep = malloc(cap);
+            if (!keep)
+                return -1;
+        }
+        memset(c, 0, sizeof *c);
+        c->out = keep;
+        c->out_cap = cap;
+        c->used = 1;
+        c->fd = fd;
+        c->is_tcp = is_tcp;
+        chp_decoder_init(&c->dec);
+        return i;
+    }
+    return -1;
+}
+
+int crt_io_listen(crt_io_t *io, const char *addr, int port, const char *token, char *err, size_t errlen)
+{
+    if (crt_tcp_bind_allowed(addr, token, err, errlen) != 0)
+        return -1;
+    io->lfd = crt_tcp_listen(addr, port, &io->port, err, errlen);
+    snprintf(io->token, sizeof io->token, "%s", token ? token : "");
+    return io->lfd < 0 ? -1 : 0;
+}
+
+int crt_io_add_serial(crt_io_t *io, const char *name, const char *device, long baud, int role, uint64_t timeout_us,
+                      char *err, size_t errlen)
+{
+    int fd = crt_serial_open(device, baud, err, errlen);
+    if (fd < 0)
+        return -1;
+    int i = new_conn(io, fd, 0, SERIAL_OUT_CAP);
+    if (i < 0) {
+        close(fd);
+        snprintf(err, errlen, "links.%s: too many links", name);
+        return -1;
+    }
+    crt_conn_t *c = &io->c[i];
+    snprintf(c->name, sizeof c->name, "%s", name);
+    snprintf(c->device, sizeof c->device, "%s", device);
+    c->baud = baud;
+    c->roles = CRT_DEST_ROLE(role);
+    c->hello = 1;
+    crt_link_sup_init(&c->sup, timeout_us, 0);
+    return 0;
+}
+
+int crt_io_open_log(crt_io_t *io, const char *path, char *err, size_t errlen)
+{
+    io->log_fd = open(path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (io->log_fd < 0) {
+        snprintf(err, errlen, "--log %s: %s", path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* One write per frame: an O_APPEND write of a few hundred bytes to a regular file is not split, so the
+ * log only ever ends on a whole frame or, after a crash mid-write, on a partial one the decoder skips. */
+static void log_frame(crt_io_t *io, const uint8_t *frame, size_t len)
+{
+    if (io->log_fd < 0)
+        return;
+    ssize_t n = write(io->log_fd, frame, len);
+    if (n == (ssize_t)len) {
+        io->log_frames++;
+        io->log_bytes += len;
+    } else {
+        io->log_errors++;
+    }
+}
+
+static void try_write(crt_conn_t *c)
+{
+    while (c->out_len) {
+        ssize_t n = write(c->fd, c->out, c->out_len);
+        if (n <= 0)
+            return;
+        memmove(c->out, c->out + n, c->out_len - (size_t)n);
+        c->out_len -= (size_t)n;
+    }
+}
+
+static void queue(crt_conn_t *c, const uint8_t *frame, size_t len)
+{
+    if (c->fd < 0 || c->closing)
+        return;
+    if (c->out_len + len > c->out_cap) {
+        try_write(c);
+        if (c->out_len + len > c->out_cap) {
+            c->out_dropped++;
+            return;
+        }
+    }
+    memcpy(c->out + c->out_len, frame, len);
+    c->out_len += len;
+    c->frames_out++;
+}
+
+void crt_io_send(crt_io_t *io, unsigned dest, const uint8_t *frame, size_t len)
+{
+    log_frame(io, frame, len);
+    for (int i = 0; i < CRT_MAX_CONN; i++)
+        if (io->c[i].used && (io->c[i].roles & dest))
+            queue(&io->c[i], frame, len);
+}
+
+void crt_io_send_to(crt_io_t *io, int conn, const uint8_t *frame, size_t len)
+{
+    log_frame(io, frame, len);
+    if (conn >= 0 && conn < CRT_MAX_CONN && io->c[conn].used)
+        queue(&io->c[conn], frame, len);
+}
+
+void crt_io_nack(crt_io_t *io, int conn, const chp_frame_t *f, uint8_t reason, int32_t code, uint64_t t_us)
+{
+    chp_nack_t n = {f->id, f->seq, reason, code};
+    uint8_t out[CHP_NACK_FRAME_MAX];
+    int len = chp_nack_encode(&n, io->seq++, t_us, out, sizeof out);
+    if (len > 0)
+        crt_io_send_to(io, conn, out, (size_t)len);
+}
+
+void crt_io_close_conn(crt_io_t *io, int i)
+{
+    crt_conn_t *c = &io->c[i];
+    if (!c->used)
+        return;
+    if (c->fd >= 0) {
+        try_write(c);
+        close(c->fd);
+    }
+    c->fd = -1;
+    c->used = 0;
+    if (io->controller == i)
+        io->controller = -1;
+}
+
+static void accept_all(crt_io_t *io)
+{
+    int fd;
+    while ((fd = crt_tcp_accept(io->lfd)) >= 0) {
+        int i = new_conn(io, fd, 1, TCP_OUT_CAP);
+        if (i < 0) {
+            close(fd);
+            continue;
+        }
+        snprintf(io->c[i].name, sizeof io->c[i].name, "tcp%d", i);
+        crt_link_sup_init(&io->c[i].sup, 0, 0);
+    }
+}
+
+static void reopen_serial(crt_io_t *io, int i)
+{
+    crt_conn_t *c = &io->c[i];
+    int64_t now = crt_now_ns();
+    if (now < (int64_t)c->reopen_at_ns)
+        return;
+    char err[200];
+    c->fd = crt_serial_open(c->device, c->baud, err, sizeof err);
+    c->reopen_at_ns = (uint64_t)(now + 1000000000LL);
+}
+
+/* hup: poll reported POLLHUP. A raw tty with VMIN = VTIME = 0 returns 0 when it has no data, so for a
+ * serial link 0 only means a hang-up when poll said so. */
+static void read_conn(crt_io_t *io, int i, int hup)
+{
+    crt_conn_t *c = &io->c[i];
+    uint8_t buf[4096];
+    for (;;) {
+        ssize_t n = read(c->fd, buf, sizeof buf);
+        if (n == 0 && !c->is_tcp && !hup)
+            return;
+        if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+            if (c->is_tcp) {
+                crt_io_close_conn(io, i);
+            } else { /* serial hang-up (device unplugged, pty closed): keep the link, reopen later */
+                close(c->fd);
+                c->fd = -1;
+                c->reopen_at_ns = (uint64_t)(crt_now_ns() + 200000000LL);
+            }
+            return;
+        }
+        if (n < 0)
+            return;
+        size_t off = 0;
+        while (off < (size_t)n) {
+            size_t used = 0;
+            chp_frame_t f;
+            int r = chp_decoder_feed(&c->dec, buf + off, (size_t)n - off, &used, &f);
+            off += used;
+            if (r == CHP_FRAME) {
+                c->frames_in++;
+                uint8_t raw[CHP_MAX_FRAME];
+                int len = chp_encode(f.id, f.seq, f.time_us, f.payload, f.len, raw, sizeof raw);
+                if (len > 0)
+                    log_frame(io, raw, (size_t)len);
+                if (io->on_frame)
+                    io->on_frame(io->ctx, io, i, &f);
+                if (!c->used) /* closed by the handler */
+                    return;
+            }
+            if (used == 0)
+                break;
+        }
+    }
+}
+
+static void heartbeat(crt_io_t *io)
+{
+    int64_t now = crt_now_ns();
+    if (now < io->hb_next_ns)
+        return;
+    io->hb_next_ns = now + 1000000000LL;
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_conn_t *c = &io->c[i];
+        if (!c->used || !c->hello)
+            continue;
+        uint32_t rej = 0;
+        for (int k = 1; k < CHP_N_REJECT; k++)
+            rej += c->dec.rejected[k];
+        chp_heartbeat_t hb = {io->run_state, (uint32_t)((now - io->start_ns) / 1000000), c->dec.frames, rej};
+        uint8_t out[CHP_HEARTBEAT_FRAME_MAX];
+        int len = chp_heartbeat_encode(&hb, io->seq++, 0, out, sizeof out);
+        if (len > 0)
+            queue(c, out, (size_t)len); /* not logged: wall-clock housekeeping, not telemetry */
+    }
+}
+
+void crt_io_poll(crt_io_t *io, int timeout_ms)
+{
+    struct pollfd pf[CRT_MAX_CONN + 1];
+    int idx[CRT_MAX_CONN + 1];
+    int n = 0;
+    if (io->lfd >= 0) {
+        pf[n].fd = io->lfd;
+        pf[n].events = POLLIN;
+        idx[n++] = -1;
+    }
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_conn_t *c = &io->c[i];
+        if (!c->used)
+            continue;
+        if (c->fd < 0 && !c->is_tcp)
+            reopen_serial(io, i);
+        if (c->fd < 0)
+            continue;
+        pf[n].fd = c->fd;
+        pf[n].events = POLLIN | (c->out_len ? POLLOUT : 0);
+        idx[n++] = i;
+    }
+    heartbeat(io);
+    if (poll(pf, (nfds_t)n, timeout_ms) > 0) {
+        for (int k = 0; k < n; k++) {
+            if (!pf[k].revents)
+                continue;
+            if (idx[k] < 0) {
+                accept_all(io);
+                continue;
+            }
+            crt_conn_t *c = &io->c[idx[k]];
+            if (!c->used || c->fd != pf[k].fd)
+                continue;
+            if (pf[k].revents & (POLLIN | POLLHUP | POLLERR))
+                read_conn(io, idx[k], (pf[k].revents & (POLLHUP | POLLERR)) != 0);
+            if (c->used && c->fd >= 0 && (pf[k].revents & POLLOUT))
+                try_write(c);
+        }
+    }
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_conn_t *c = &io->c[i];
+        if (c->used && c->fd >= 0 && c->out_len)
+            try_write(c);
+        if (c->used && c->closing && !c->out_len)
+            crt_io_close_conn(io, i);
+    }
+}
+
+uint64_t crt_io_wall_us(const crt_io_t *io)
+{
+    return (uint64_t)((crt_now_ns() - io->start_ns) / 1000);
+}
+
+void crt_io_supervise(crt_io_t *io)
+{
+    uint64_t now_us = crt_io_wall_us(io);
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_conn_t *c = &io->c[i];
+        if (!c->used)
+            continue;
+        if (crt_link_sup_check(&c->sup, now_us) == CRT_LINK_WENT_SILENT && io->on_link)
+            io->on_link(io->ctx, i, 1);
+    }
+}
+
+void crt_io_flush(crt_io_t *io, int timeout_ms)
+{
+    int64_t end = crt_now_ns() + (int64_t)timeout_ms * 1000000LL;
+    for (;;) {
+        int pending = 0;
+        for (int i = 0; i < CRT_MAX_CONN; i++)
+            if (io->c[i].used && io->c[i].fd >= 0 && io->c[i].out_len && io->c[i].is_tcp)
+                pending = 1;
+        if (!pending || crt_now_ns() > end)
+            return;
+        crt_io_poll(io, 5);
+    }
+}
+
+void crt_io_shutdown(crt_io_t *io)
+{
+    crt_io_flush(io, 500);
+    for (int i = 0; i < CRT_MAX_CONN; i++) {
+        crt_io_close_conn(io, i);
+        free(io->c[i].out);
+        io->c[i].out = NULL;
+        io->c[i].out_cap = 0;
+    }
+    if (io->lfd >= 0)
+        close(io->lfd);
+    if (io->log_fd >= 0) {
+        fsync(io->log_fd);
+        close(io->log_fd);
+    }
+    io->lfd = io->log_fd = -1;
+}
+
+void crt_io_links_json(const crt_io_t *io, char *buf, size_t cap)
+{
+    static const char *rn[CHP_N_REJECT] = {"", "cobs", "short", "unknown_id", "length", "crc", "overflow"};
+    size_t o = (size_t)snprintf(buf, cap, "\"links\": [");
+    int first = 1;
+    for (int i = 0; i < CRT_MAX_CONN && o < cap; i++) {
+        const crt_conn_t *c = &io->c[i];
+        if (!c->used)
+            continue;
+        int role = 0;
+        while (role < 5 && !(c->roles & CRT_DEST_ROLE(role)))
+            role++;
+        o += (size_t)snprintf(buf + o, cap - o,
+                              "%s{\"name\": \"%s\", \"role\": \"%s\", \"frames_in\": %llu, \"frames_out\": %llu, "
+                              "\"out_dropped\": %llu, \"silences\": %llu, \"rejected\": {",
+                              first ? "" : ", ", c->name, crt_role_name(role), (unsigned long long)c->frames_in,
+                              (unsigned long long)c->frames_out, (unsigned long long)c->out_dropped,
+                              (unsigned long long)c->sup.silences);
+        for (int k = 1; k < CHP_N_REJECT && o < cap; k++)
+            o += (size_t)snprintf(buf + o, cap - o, "%s\"%s\": %u", k > 1 ? ", " : "", rn[k], c->dec.rejected[k]);
+        if (o < cap)
+            o += (size_t)snprintf(buf + o, cap - o, "}}");
+        first = 0;
+    }
+    if (o < cap)
+        snprintf(buf + o, cap - o, "], \"log_frames\": %llu, \"log_errors\": %llu",
+                 (unsigned long long)io->log_frames, (unsigned long long)io->log_errors);
+}

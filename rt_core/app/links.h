@@ -1,0 +1,76 @@
+/* links.h: every link of classrt in one poll loop: the TCP endpoint (controller, observers, fc
+ * clients) and the serial ports (sensor emulators, Helmholtz, flight computer), each with its own
+ * streaming decoder (garbage is counted by reason and skipped), link supervision, a non-blocking
+ * output buffer, and the raw framed log (every frame sent, and every frame accepted, written whole
+ * with one append write each so a killed process leaves a log readable up to its last frame).
+ * Runs on the I/O thread (real time) or the main thread (lockstep), never on the real-time thread. */
+#ifndef CRT_LINKS_H
+#define CRT_LINKS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "chp.h"
+#include "crt_link.h"
+
+#define CRT_MAX_CONN 16
+
+typedef struct {
+    int used, fd, is_tcp, closing;
+    unsigned roles;        /* CRT_DEST_ROLE bits; TCP: set by HELLO */
+    int hello;
+    char name[24];
+    char device[128];      /* serial: for reopening after a hang-up */
+    long baud;
+    chp_decoder_t dec;
+    crt_link_sup_t sup;
+    uint8_t *out;
+    size_t out_len, out_cap;
+    uint64_t out_dropped, frames_in, frames_out, reopen_at_ns;
+} crt_conn_t;
+
+typedef struct crt_io crt_io_t;
+typedef void (*crt_frame_fn)(void *ctx, crt_io_t *io, int conn, const chp_frame_t *f);
+typedef void (*crt_linkev_fn)(void *ctx, int conn, int went_silent);
+
+struct crt_io {
+    crt_conn_t c[CRT_MAX_CONN];
+    int lfd, port;
+    char token[64];
+    int controller;        /* connection index of the controller, or -1 */
+    int log_fd;
+    uint64_t log_frames, log_bytes, log_errors;
+    uint16_t seq;
+    int64_t hb_next_ns, start_ns;
+    uint8_t run_state;     /* CHP_RUN_STATE_*, in HEARTBEAT */
+    crt_frame_fn on_frame;
+    crt_linkev_fn on_link;
+    void *ctx;
+};
+
+void crt_io_init(crt_io_t *io, crt_frame_fn on_frame, crt_linkev_fn on_link, void *ctx);
+/* TCP endpoint; 0 or -1 with err. */
+int crt_io_listen(crt_io_t *io, const char *addr, int port, const char *token, char *err, size_t errlen);
+/* Serial link with a fixed role; 0 or -1 with err. */
+int crt_io_add_serial(crt_io_t *io, const char *name, const char *device, long baud, int role, uint64_t timeout_us,
+                      char *err, size_t errlen);
+int crt_io_open_log(crt_io_t *io, const char *path, char *err, size_t errlen);
+/* Sends a whole frame to every connection holding one of the roles in dest (and logs it once). */
+void crt_io_send(crt_io_t *io, unsigned dest, const uint8_t *frame, size_t len);
+void crt_io_send_to(crt_io_t *io, int conn, const uint8_t *frame, size_t len);
+void crt_io_nack(crt_io_t *io, int conn, const chp_frame_t *f, uint8_t reason, int32_t code, uint64_t t_us);
+/* One round: accept, read and decode (on_frame per frame), write, heartbeat. */
+void crt_io_poll(crt_io_t *io, int timeout_ms);
+/* Wall-clock microseconds since the links started: the clock of link supervision in both modes (a lockstep
+ * controller may advance simulated time by minutes between two frames without being silent). */
+uint64_t crt_io_wall_us(const crt_io_t *io);
+/* Link supervision (on_link per change). */
+void crt_io_supervise(crt_io_t *io);
+/* Writes out what is buffered (bounded by timeout_ms). */
+void crt_io_flush(crt_io_t *io, int timeout_ms);
+void crt_io_close_conn(crt_io_t *io, int conn);
+void crt_io_shutdown(crt_io_t *io);
+/* "links": [...] JSON array of per-link counters, for the stats report. */
+void crt_io_links_json(const crt_io_t *io, char *buf, size_t cap);
+
+#endif

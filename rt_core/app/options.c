@@ -1,0 +1,363 @@
+/* options.c: see options.h. */
+#include "options.h"
+#include "version.h"
+
+#include "chp.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void crt_opts_default(crt_opts_t *o)
+{
+    memset(o, 0, sizeof *o);
+    o->duration_s = -1;
+    o->cli_port = -1;
+    o->policy = CRT_POL_AUTO;
+    o->priority = 80;
+    o->runtime_us = 1000;
+    o->telemetry_every = 1;
+    o->truth_every = 1;
+    o->max_catchup = 200;
+    o->actuator_timeout_s = 0.5;
+    o->link_timeout_s = 3.0;
+    snprintf(o->address, sizeof o->address, "127.0.0.1");
+    o->port = 5760;
+}
+
+void crt_print_help(void)
+{
+    printf("classrt %s: the classhil real-time simulation (attitude, orbit, environment) and its links\n\n"
+           "usage: classrt --config FILE [--lockstep] [options]\n"
+           "  --config FILE      canonical flat run configuration (else wait for a CONFIG upload over TCP)\n"
+           "  --lockstep         simulation time is the only clock: advance on STEP(t_us) from the controller\n"
+           "  --duration S       real-time run length (default sim.duration_s; 0 = until STOP)\n"
+           "  --wait-start       real time: wait for START from the controller\n"
+           "  --stats FILE       JSON loop statistics at exit (latency histogram, misses, policy)\n"
+           "  --log FILE         raw framed telemetry log (append-only, whole frames)\n"
+           "  --port N           TCP port (tcp.port, default 5760; 0 picks a free one)\n"
+           "  --address A        TCP address (tcp.address, default 127.0.0.1; others need a token)\n"
+           "  --policy P         auto|deadline|fifo|other (rt.policy)\n"
+           "  --serial NAME:ROLE:DEVICE[:BAUD]  add a serial link (role sensor_emulator|helmholtz|fc)\n"
+           "  --quiet            no informational lines on stderr\n"
+           "  --selftest         run the physics a few simulated minutes in lockstep, check invariants\n"
+           "  --version, --help\n"
+           "It prints \"classrt: listening on ADDR:PORT\" once the TCP endpoint is up.\n",
+           CRT_VERSION);
+}
+
+static const char *role_names[] = {"controller", "observer", "fc", "sensor_emulator", "helmholtz"};
+
+int crt_role_parse(const char *s)
+{
+    for (int i = 0; i < 5; i++)
+        if (strcmp(s, role_names[i]) == 0)
+            return i;
+    return -1;
+}
+
+const char *crt_role_name(int role)
+{
+    return role >= 0 && role < 5 ? role_names[role] : "unknown";
+}
+
+static int add_serial(crt_opts_t *o, const char *spec)
+{
+    if (o->n_serial >= CRT_MAX_SERIAL) {
+        fprintf(stderr, "classrt: --serial: at most %d serial links\n", CRT_MAX_SERIAL);
+        return -1;
+    }
+    crt_serial_cfg_t *s = &o->serial[o->n_serial];
+    char buf[256], role[32] = "";
+    snprintf(buf, sizeof buf, "%s", spec);
+    char *name = strtok(buf, ":"), *r = strtok(NULL, ":"), *dev = strtok(NULL, ":"), *baud = strtok(NULL, ":");
+    if (!name || !r || !dev) {
+        fprintf(stderr, "classrt: --serial %s: expected NAME:ROLE:DEVICE[:BAUD]\n", spec);
+        return -1;
+    }
+    snprintf(s->name, sizeof s->name, "%s", name);
+    snprintf(role, sizeof role, "%s", r);
+    snprintf(s->device, sizeof s->device, "%s", dev);
+    s->baud = baud ? strtol(baud, NULL, 10) : 115200;
+    s->role = crt_role_parse(role);
+    if (s->role < CHP_ROLE_FC) {
+        fprintf(stderr, "classrt: --serial %s: role '%s' must be sensor_emulator, helmholtz or fc\n", spec, role);
+        return -1;
+    }
+    o->n_serial++;
+    return 0;
+}
+
+int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+#define NEEDV()                                                                   \
+    do {                                                                          \
+        if (!v) {                                                                 \
+            fprintf(stderr, "classrt: %s needs a value (see --help)\n", a);       \
+            return -1;                                                            \
+        }                                                                         \
+        i++;                                                                      \
+    } while (0)
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            crt_print_help();
+            return 1;
+        } else if (!strcmp(a, "--version")) {
+            printf("classrt %s (protocol %d, spec digest 0x%08X)\n", CRT_VERSION, CHP_PROTOCOL_VERSION,
+                   (unsigned)CHP_SPEC_DIGEST);
+            return 1;
+        } else if (!strcmp(a, "--lockstep")) {
+            o->lockstep = 1;
+        } else if (!strcmp(a, "--selftest")) {
+            o->selftest = 1;
+        } else if (!strcmp(a, "--wait-start")) {
+            o->wait_start = 1;
+        } else if (!strcmp(a, "--quiet")) {
+            o->quiet = 1;
+        } else if (!strcmp(a, "--config")) {
+            NEEDV();
+            o->config_path = v;
+        } else if (!strcmp(a, "--stats")) {
+            NEEDV();
+            o->stats_path = v;
+        } else if (!strcmp(a, "--log")) {
+            NEEDV();
+            o->log_path = v;
+        } else if (!strcmp(a, "--address")) {
+            NEEDV();
+            o->cli_address = v;
+        } else if (!strcmp(a, "--port") || !strcmp(a, "--duration")) {
+            NEEDV();
+            char *end;
+            double x = strtod(v, &end);
+            if (*end || end == v || x < 0) {
+                fprintf(stderr, "classrt: %s %s: expected a non-negative number\n", a, v);
+                return -1;
+            }
+            if (a[2] == 'p')
+                o->cli_port = (int)x;
+            else
+                o->duration_s = x;
+        } else if (!strcmp(a, "--policy")) {
+            NEEDV();
+            if (crt_policy_parse(v, &o->cli_policy) != 0) {
+                fprintf(stderr, "classrt: --policy %s: expected auto, deadline, fifo or other\n", v);
+                return -1;
+            }
+            o->cli_policy_set = 1;
+        } else if (!strcmp(a, "--serial")) {
+            NEEDV();
+            if (add_serial(o, v) != 0)
+                return -1;
+        } else {
+            fprintf(stderr, "classrt: unknown option '%s' (see --help)\n", a);
+            return -1;
+        }
+#undef NEEDV
+    }
+    return 0;
+}
+
+/* ---- the rt./tcp./links. keys of the flat form ---- */
+
+typedef struct {
+    int is_str;
+    double num;
+    char str[128];
+} val_t;
+
+static const char *parse_val(const char *s, const char *end, val_t *v)
+{
+    while (s < end && (*s == ' ' || *s == '\t'))
+        s++;
+    if (s < end && *s == '"') {
+        const char *q = memchr(s + 1, '"', (size_t)(end - s - 1));
+        if (!q)
+            return "unterminated string";
+        size_t n = (size_t)(q - s - 1);
+        if (n >= sizeof v->str)
+            return "string too long";
+        memcpy(v->str, s + 1, n);
+        v->str[n] = 0;
+        v->is_str = 1;
+        return NULL;
+    }
+    char tmp[64];
+    size_t n = (size_t)(end - s);
+    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t'))
+        n--;
+    if (n == 0 || n >= sizeof tmp)
+        return "expected a number or a \"string\"";
+    memcpy(tmp, s, n);
+    tmp[n] = 0;
+    if (!strcmp(tmp, "true") || !strcmp(tmp, "false")) {
+        v->is_str = 0;
+        v->num = tmp[0] == 't';
+        return NULL;
+    }
+    char *e;
+    errno = 0;
+    v->num = strtod(tmp, &e);
+    if (*e || errno)
+        return "expected a number or a \"string\"";
+    v->is_str = 0;
+    return NULL;
+}
+
+static crt_serial_cfg_t *serial_named(crt_opts_t *o, const char *name, size_t n)
+{
+    for (int i = 0; i < o->n_serial; i++)
+        if (strlen(o->serial[i].name) == n && !strncmp(o->serial[i].name, name, n))
+            return &o->serial[i];
+    if (o->n_serial >= CRT_MAX_SERIAL || n >= sizeof o->serial[0].name)
+        return NULL;
+    crt_serial_cfg_t *s = &o->serial[o->n_serial++];
+    memset(s, 0, sizeof *s);
+    memcpy(s->name, name, n);
+    s->baud = 115200;
+    s->role = -1;
+    return s;
+}
+
+/* Stores one key; returns NULL or the reason. */
+static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
+{
+#define NUM(k, lo, hi, dst)                                                  \
+    if (!strcmp(key, k)) {                                                   \
+        if (v->is_str)                                                       \
+            return "expected a number";                                      \
+        if (!(v->num >= (lo) && v->num <= (hi)))                             \
+            return "out of range (" #lo " .. " #hi ")";                      \
+        dst = v->num;                                                        \
+        return NULL;                                                         \
+    }
+#define STR(k, dst)                                                          \
+    if (!strcmp(key, k)) {                                                   \
+        if (!v->is_str)                                                      \
+            return "expected a \"string\"";                                  \
+        if (strlen(v->str) >= sizeof dst)                                    \
+            return "string too long";                                        \
+        memcpy(dst, v->str, strlen(v->str) + 1);                             \
+        return NULL;                                                         \
+    }
+    if (!strcmp(key, "rt.policy")) {
+        if (!v->is_str || crt_policy_parse(v->str, &o->policy) != 0)
+            return "expected \"auto\", \"deadline\", \"fifo\" or \"other\"";
+        return NULL;
+    }
+    NUM("rt.priority", 1, 99, o->priority)
+    NUM("rt.runtime_us", 10, 10000000, o->runtime_us)
+    NUM("rt.deadline_us", 0, 10000000, o->deadline_us)
+    NUM("rt.telemetry_every", 1, 1000000, o->telemetry_every)
+    NUM("rt.truth_every", 1, 1000000, o->truth_every)
+    NUM("rt.max_catchup", 1, 100000, o->max_catchup)
+    NUM("rt.actuator_timeout_s", 0, 3600, o->actuator_timeout_s)
+    NUM("rt.link_timeout_s", 0, 3600, o->link_timeout_s)
+    STR("tcp.address", o->address)
+    NUM("tcp.port", 0, 65535, o->port)
+    STR("tcp.token", o->token)
+#undef NUM
+#undef STR
+    if (!strncmp(key, "links.", 6)) {
+        const char *name = key + 6, *dot = strchr(name, '.');
+        if (!dot || dot == name)
+            return "expected links.<name>.device, .baud or .role";
+        crt_serial_cfg_t *s = serial_named(o, name, (size_t)(dot - name));
+        if (!s)
+            return "too many links or name too long";
+        const char *f = dot + 1;
+        if (!strcmp(f, "device")) {
+            if (!v->is_str || strlen(v->str) >= sizeof s->device)
+                return "expected a device path string";
+            memcpy(s->device, v->str, strlen(v->str) + 1);
+        } else if (!strcmp(f, "baud")) {
+            if (v->is_str || !crt_serial_speed_ok((long)v->num))
+                return "unsupported baud rate (standard rates 1200 .. 1000000)";
+            s->baud = (long)v->num;
+        } else if (!strcmp(f, "role")) {
+            s->role = v->is_str ? crt_role_parse(v->str) : -1;
+            if (s->role < CHP_ROLE_FC)
+                return "expected \"sensor_emulator\", \"helmholtz\" or \"fc\"";
+        } else {
+            return "unknown key (device, baud, role)";
+        }
+        return NULL;
+    }
+    return "unknown key";
+}
+
+static int owned(const char *k)
+{
+    return !strncmp(k, "rt.", 3) || !strncmp(k, "tcp.", 4) || !strncmp(k, "links.", 6);
+}
+
+int crt_opts_parse_config(crt_opts_t *o, const char *text, char *err, size_t errlen)
+{
+    int line = 0;
+    for (const char *p = text; *p;) {
+        const char *eol = strchr(p, '\n');
+        if (!eol)
+            eol = p + strlen(p);
+        line++;
+        const char *s = p, *next = *eol ? eol + 1 : eol;
+        while (s < eol && isspace((unsigned char)*s))
+            s++;
+        const char *ks = s;
+        while (s < eol && (isalnum((unsigned char)*s) || *s == '_' || *s == '.' || *s == '-'))
+            s++;
+        char key[96];
+        size_t kl = (size_t)(s - ks);
+        if (kl && kl < sizeof key && *ks != '#') {
+            memcpy(key, ks, kl);
+            key[kl] = 0;
+            if (owned(key)) {
+                while (s < eol && (*s == ' ' || *s == '\t'))
+                    s++;
+                if (s >= eol || *s != '=') {
+                    snprintf(err, errlen, "line %d: %s: expected `key = value`", line, key);
+                    return -1;
+                }
+                const char *ve = s + 1;
+                int inq = 0;
+                while (ve < eol && (inq || *ve != '#')) { /* strip a trailing comment */
+                    if (*ve == '"')
+                        inq = !inq;
+                    ve++;
+                }
+                val_t v;
+                const char *why = parse_val(s + 1, ve, &v);
+                if (!why)
+                    why = store_key(o, key, &v);
+                if (why) {
+                    snprintf(err, errlen, "line %d: %s: %s", line, key, why);
+                    return -1;
+                }
+            }
+        }
+        p = next;
+    }
+    for (int i = 0; i < o->n_serial; i++) {
+        if (!o->serial[i].device[0] || o->serial[i].role < 0) {
+            snprintf(err, errlen, "links.%s: needs both .device and .role", o->serial[i].name);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void crt_opts_finish(crt_opts_t *o)
+{
+    if (o->cli_port >= 0)
+        o->port = o->cli_port;
+    if (o->cli_address)
+        snprintf(o->address, sizeof o->address, "%s", o->cli_address);
+    if (o->cli_policy_set)
+        o->policy = o->cli_policy;
+    const char *tok = getenv("CLASSHIL_TOKEN");
+    if (tok && *tok)
+        snprintf(o->token, sizeof o->token, "%s", tok);
+}

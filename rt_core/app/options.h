@@ -1,0 +1,63 @@
+/* options.h: classrt's command line and its own keys of the flat run configuration.
+ *
+ * classrt reads the same canonical flat text as chl_config_parse (which ignores these sections):
+ *   rt.policy = "auto"|"deadline"|"fifo"|"other"   rt.priority = 80
+ *   rt.runtime_us = 1000   rt.deadline_us = 0 (= the period)   (the period is sim.dt_s)
+ *   rt.telemetry_every = 1 (STATE every N steps)   rt.truth_every = 1   rt.max_catchup = 200
+ *   rt.actuator_timeout_s = 0.5   rt.link_timeout_s = 3
+ *   tcp.address = "127.0.0.1"   tcp.port = 5760   tcp.token = ""   (CLASSHIL_TOKEN overrides tcp.token)
+ *   links.<name>.device = "/dev/ttyUSB0"   links.<name>.baud = 1000000
+ *   links.<name>.role = "sensor_emulator"|"helmholtz"|"fc"
+ * Command-line options override the file. Errors name the line and the key. */
+#ifndef CRT_OPTIONS_H
+#define CRT_OPTIONS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "crt_sched.h"
+#include "crt_serial.h"
+
+#define CRT_MAX_SERIAL 6
+
+typedef struct {
+    char name[24];
+    char device[128];
+    long baud;
+    int role;      /* CHP_ROLE_* */
+} crt_serial_cfg_t;
+
+typedef struct {
+    /* command line */
+    const char *config_path, *stats_path, *log_path;
+    int lockstep, selftest, wait_start, quiet;
+    double duration_s;          /* < 0: from sim.duration_s */
+    int cli_port;               /* -1: from config */
+    const char *cli_address;
+    int cli_policy_set;
+    crt_policy_t cli_policy;
+    /* classrt keys (rt., tcp., links.) */
+    crt_policy_t policy;
+    int priority;
+    uint64_t runtime_us, deadline_us;
+    uint32_t telemetry_every, truth_every, max_catchup;
+    double actuator_timeout_s, link_timeout_s;
+    char address[64];
+    int port;
+    char token[64];
+    int n_serial;
+    crt_serial_cfg_t serial[CRT_MAX_SERIAL];
+} crt_opts_t;
+
+void crt_opts_default(crt_opts_t *o);
+/* Returns 0, 1 when the program should exit 0 (--help, --version printed), or -1 (message printed). */
+int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv);
+/* Reads the rt./tcp./links. keys of a flat text; 0 or -1 with err "line N: key: why". */
+int crt_opts_parse_config(crt_opts_t *o, const char *text, char *err, size_t errlen);
+/* Final overrides: command line, then CLASSHIL_TOKEN. */
+void crt_opts_finish(crt_opts_t *o);
+int crt_role_parse(const char *s);
+const char *crt_role_name(int role);
+void crt_print_help(void);
+
+#endif

@@ -1,0 +1,232 @@
+/* session.c: the parts of the protocol session that do not depend on the mode: HELLO (version, token,
+ * one controller), CONFIG upload in chunks, link supervision events, role checks. */
+#include "app.h"
+
+#include "crt_tcp.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void crt_app_info(const crt_app_t *a, const char *fmt, ...)
+{
+    if (a->o->quiet)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "classrt: ");
+    vfprintf(stderr, fmt, ap);
+    fprintf(stderr, "\n");
+    va_end(ap);
+}
+
+int crt_app_load_config(crt_app_t *a, const char *text, char *err, size_t errlen)
+{
+    chl_sim_config_t cfg;
+    if (chl_config_parse(text, &cfg, err, errlen) != 0)
+        return -1;
+    if (crt_opts_parse_config(a->o, text, err, errlen) != 0)
+        return -1;
+    crt_opts_finish(a->o);
+    a->cfg = cfg;
+    a->configured = 1;
+    return 0;
+}
+
+int crt_app_open_serial(crt_app_t *a)
+{
+    char err[256];
+    uint64_t timeout_us = (uint64_t)(a->o->link_timeout_s * 1e6);
+    for (; a->serial_opened < a->o->n_serial; a->serial_opened++) {
+        crt_serial_cfg_t *s = &a->o->serial[a->serial_opened];
+        if (crt_io_add_serial(&a->io, s->name, s->device, s->baud, s->role, timeout_us, err, sizeof err) != 0) {
+            fprintf(stderr, "classrt: links.%s: %s\n", s->name, err);
+            a->serial_opened++;
+            return -1;
+        }
+        crt_app_info(a, "link %s: %s at %ld baud as %s", s->name, s->device, s->baud, crt_role_name(s->role));
+    }
+    return 0;
+}
+
+static uint32_t crc32_zlib(const uint8_t *p, size_t n)
+{
+    uint32_t c = 0xFFFFFFFFu;
+    for (size_t i = 0; i < n; i++) {
+        c ^= p[i];
+        for (int k = 0; k < 8; k++)
+            c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return ~c;
+}
+
+static void send_msg_to(crt_io_t *io, int conn, int len, const uint8_t *out)
+{
+    if (len > 0)
+        crt_io_send_to(io, conn, out, (size_t)len);
+}
+
+static void config_ack(crt_app_t *a, int conn, uint8_t status, uint32_t crc, uint64_t t)
+{
+    chp_config_ack_t ack = {a->cfg_len, a->cfg_total, status, crc};
+    uint8_t out[CHP_CONFIG_ACK_FRAME_MAX];
+    send_msg_to(&a->io, conn, chp_config_ack_encode(&ack, a->io.seq++, t, out, sizeof out), out);
+}
+
+static void on_config_chunk(crt_app_t *a, int conn, const chp_frame_t *f, uint64_t t)
+{
+    chp_config_chunk_t ch;
+    chp_config_chunk_decode(f, &ch);
+    if (a->started) {
+        crt_io_nack(&a->io, conn, f, CHP_NACK_REASON_BAD_STATE, 0, t);
+        return;
+    }
+    if (ch.offset == 0) {
+        a->cfg_len = 0;
+        a->cfg_total = ch.total_length;
+    }
+    if (ch.total_length >= CRT_CONFIG_MAX || ch.total_length != a->cfg_total) {
+        config_ack(a, conn, CHP_CONFIG_STATUS_TOO_LARGE, 0, t);
+        return;
+    }
+    if (ch.offset != a->cfg_len || ch.length > sizeof ch.data || ch.offset + ch.length > ch.total_length) {
+        config_ack(a, conn, CHP_CONFIG_STATUS_BAD_OFFSET, 0, t);
+        return;
+    }
+    if (!a->cfg_text && !(a->cfg_text = malloc(CRT_CONFIG_MAX)))
+        return;
+    memcpy(a->cfg_text + a->cfg_len, ch.data, ch.length);
+    a->cfg_len += ch.length;
+    if (a->cfg_len < a->cfg_total) {
+        config_ack(a, conn, CHP_CONFIG_STATUS_MORE, 0, t);
+        return;
+    }
+    a->cfg_text[a->cfg_len] = 0;
+    char err[256];
+    if (crt_app_load_config(a, a->cfg_text, err, sizeof err) != 0) {
+        config_ack(a, conn, CHP_CONFIG_STATUS_PARSE_ERROR, 0, t);
+        crt_app_info(a, "CONFIG upload rejected: %s", err);
+        chp_event_t ev;
+        memset(&ev, 0, sizeof ev);
+        ev.kind = CHP_EVENT_KIND_CONFIG_ERROR;
+        ev.value = NAN;
+        memcpy(ev.detail, err, strnlen(err, sizeof ev.detail));
+        uint8_t out[CHP_EVENT_FRAME_MAX];
+        send_msg_to(&a->io, conn, chp_event_encode(&ev, a->io.seq++, t, out, sizeof out), out);
+        return;
+    }
+    a->io.run_state = CHP_RUN_STATE_CONFIGURED;
+    crt_app_open_serial(a); /* links named by the uploaded configuration (tcp.* keys apply at the next start) */
+    config_ack(a, conn, CHP_CONFIG_STATUS_COMPLETE, crc32_zlib((const uint8_t *)a->cfg_text, a->cfg_len), t);
+    crt_app_info(a, "configuration uploaded (%u bytes)", (unsigned)a->cfg_len);
+}
+
+static void on_hello(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *f, uint64_t t)
+{
+    crt_conn_t *c = &io->c[conn];
+    chp_hello_t h;
+    chp_hello_decode(f, &h);
+    if (h.protocol_version != CHP_PROTOCOL_VERSION || h.spec_digest != CHP_SPEC_DIGEST) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_VERSION_MISMATCH, (int32_t)h.protocol_version, t);
+        c->closing = 1;
+        return;
+    }
+    if (c->is_tcp && io->token[0]) {
+        /* HELLO is frozen, so the shared token travels in node_name (NUL-padded, up to 16 bytes) */
+        size_t n = strnlen(h.node_name, sizeof h.node_name);
+        if (!crt_token_equal(io->token, h.node_name, n)) {
+            crt_io_nack(io, conn, f, CHP_NACK_REASON_BAD_ARGUMENT, -1, t);
+            c->closing = 1;
+            return;
+        }
+    }
+    if (h.role > CHP_ROLE_HELMHOLTZ) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_BAD_ARGUMENT, h.role, t);
+        return;
+    }
+    if (h.role == CHP_ROLE_CONTROLLER && io->controller >= 0 && io->controller != conn) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_SECOND_CONTROLLER, io->controller, t);
+        c->closing = 1;
+        return;
+    }
+    if (h.role == CHP_ROLE_CONTROLLER)
+        io->controller = conn;
+    if (c->is_tcp && h.role != CHP_ROLE_OBSERVER) /* peers that drive or feed the run are supervised */
+        crt_link_sup_init(&c->sup, (uint64_t)(a->o->link_timeout_s * 1e6), crt_io_wall_us(io));
+    if (c->is_tcp)
+        c->roles |= CRT_DEST_ROLE(h.role); /* a second HELLO adds a role (controller + fc) */
+    c->hello = 1;
+    chp_hello_t me;
+    memset(&me, 0, sizeof me);
+    me.protocol_version = CHP_PROTOCOL_VERSION;
+    me.role = h.role;
+    memcpy(me.node_name, "classrt", 7);
+    me.spec_digest = CHP_SPEC_DIGEST;
+    uint8_t out[CHP_HELLO_FRAME_MAX];
+    send_msg_to(io, conn, chp_hello_encode(&me, io->seq++, t, out, sizeof out), out);
+    crt_app_info(a, "%s: HELLO as %s", c->name, crt_role_name(h.role));
+}
+
+static int controller_only(uint8_t id)
+{
+    return id == CHP_CONFIG_CHUNK_ID || id == CHP_START_ID || id == CHP_STOP_ID || id == CHP_STEP_ID ||
+           id == CHP_FAULT_ID || id == CHP_EXT_TORQUE_ID;
+}
+
+int crt_session_common(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *f, uint64_t now_us)
+{
+    crt_conn_t *c = &io->c[conn];
+    if (crt_link_sup_rx(&c->sup, crt_io_wall_us(io)) == CRT_LINK_CAME_BACK)
+        crt_session_link_event(a, conn, 0);
+    if (f->id == CHP_HELLO_ID) {
+        on_hello(a, io, conn, f, now_us);
+        return 1;
+    }
+    if (!c->hello) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_BAD_STATE, 0, now_us);
+        return 1;
+    }
+    if (f->id == CHP_HEARTBEAT_ID || f->id == CHP_NACK_ID || f->id == CHP_EVENT_ID)
+        return 1;
+    if (controller_only(f->id) && io->controller != conn) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_NOT_CONTROLLER, 0, now_us);
+        return 1;
+    }
+    if (f->id == CHP_ACTUATOR_ID && !(c->roles & (CRT_DEST_ROLE(CHP_ROLE_FC) | CRT_DEST_ROLE(CHP_ROLE_CONTROLLER)))) {
+        crt_io_nack(io, conn, f, CHP_NACK_REASON_NOT_CONTROLLER, 0, now_us);
+        return 1;
+    }
+    if (f->id == CHP_CONFIG_CHUNK_ID) {
+        on_config_chunk(a, conn, f, now_us);
+        return 1;
+    }
+    if (f->id == CHP_FAULT_ID) { /* hardware emulators apply it themselves; software sensors in the engine */
+        uint8_t out[CHP_MAX_FRAME];
+        int n = chp_encode(f->id, f->seq, f->time_us, f->payload, f->len, out, sizeof out);
+        if (n > 0)
+            crt_io_send(io, CRT_DEST_ROLE(CHP_ROLE_SENSOR_EMULATOR), out, (size_t)n);
+    }
+    return 0;
+}
+
+void crt_session_link_event(void *ctx, int conn, int went_silent)
+{
+    crt_app_t *a = ctx;
+    char d[40];
+    snprintf(d, sizeof d, "link %s %s", a->io.c[conn].name, went_silent ? "silent" : "back");
+    crt_app_info(a, "%s", d);
+    chp_event_t ev;
+    memset(&ev, 0, sizeof ev);
+    ev.kind = went_silent ? CHP_EVENT_KIND_LINK_LOSS : CHP_EVENT_KIND_LINK_RESTORED;
+    ev.code = conn;
+    ev.value = NAN;
+    memcpy(ev.detail, d, strnlen(d, sizeof ev.detail));
+    uint8_t out[CHP_EVENT_FRAME_MAX];
+    uint64_t t = a->o->lockstep ? crt_engine_time_us(&a->eng) : atomic_load(&a->rt_sim_us); /* no race with the RT thread */
+    int n = chp_event_encode(&ev, a->io.seq++, t, out, sizeof out);
+    if (n > 0)
+        crt_io_send(&a->io, CRT_DEST_TELEMETRY, out, (size_t)n);
+    a->events_sent++;
+}

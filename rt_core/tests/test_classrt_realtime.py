@@ -1,0 +1,154 @@
+"""classrt in real time: 10 s at 200 Hz with no deadline miss (meant for an idle CI machine), honest
+miss accounting with the time base kept under a CPU hog on both cores, the unprivileged scheduling
+fallback line, a log readable after kill -9, and the command-line surface (--version, --help,
+errors naming the key)."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+from classrt_util import NATIVE, Classrt, build, config_text, read_log  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _build():
+    build()
+
+
+def test_ten_seconds_at_200_hz_no_miss(tmp_path):
+    rt = Classrt(tmp_path, ["--stats", str(tmp_path / "s.json"), "--quiet"],
+                 config_text(**{"sim__duration_s": "10"}))
+    t0 = time.monotonic()
+    assert rt.wait(30) == 0
+    wall = time.monotonic() - t0
+    st = json.loads((tmp_path / "s.json").read_text())
+    print("10 s run:", st["sched_policy"], "misses", st["deadline_misses"], "wake", st["wake_latency_us"],
+          "compute", st["step_compute_us"])
+    assert st["steps"] == 2000 and st["sim_t_us"] == 10_000_000
+    assert 9.9 < wall < 11.5
+    assert st["sched_policy"] in ("SCHED_DEADLINE", "SCHED_FIFO")
+    assert st["deadline_misses"] == 0, st["wake_latency_us"]
+    hist = st["histogram"]["wake_latency"]
+    assert sum(c for _, c in hist["buckets"]) + hist["overflow"] == st["ticks"] == 2000
+
+
+def test_cpu_hog_misses_reported_and_time_base_kept(tmp_path):
+    """Two busy loops pinned to both cores; classrt at SCHED_OTHER nice 19 cannot keep up. Every release
+    is accounted for (run + abandoned = releases), each miss has its EVENT, and the simulation still
+    ends at exactly the configured time, on time."""
+    hogs = [subprocess.Popen(["taskset", "-c", str(cpu), sys.executable, "-c", "while True: pass"])
+            for cpu in (0, 1)]
+    try:
+        time.sleep(0.2)
+        rt = Classrt(tmp_path, ["--stats", str(tmp_path / "s.json"), "--log", str(tmp_path / "t.log"),
+                                "--policy", "other", "--quiet"],
+                     config_text(**{"sim__duration_s": "2"}), wrapper=["nice", "-n", "19"])
+        t0 = time.monotonic()
+        assert rt.wait(30) == 0
+        wall = time.monotonic() - t0
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    st = json.loads((tmp_path / "s.json").read_text())
+    print("hog run: wall", round(wall, 3), "misses", st["deadline_misses"], "abandoned", st["abandoned"], "late", st["late"],
+          "wake", st["wake_latency_us"])
+    assert st["sched_policy"] == "SCHED_OTHER"
+    assert st["deadline_misses"] > 0
+    # every release of the grid is either run or abandoned, none is lost from the count
+    assert st["ticks"] + st["abandoned"] == st["releases"] >= 400
+    assert st["steps"] == 400 and st["sim_t_us"] == 2_000_000  # time base kept: nothing slipped
+    # the loop ended when the wall clock reached 2 s of grid (the starved process may take longer to exit)
+    assert abs(st["elapsed_us"] - 2_000_000) < 50_000 + 5000 * (st["releases"] - 400), st["elapsed_us"]
+    msgs, counters = read_log(tmp_path / "t.log")
+    ev = [m for m in msgs if type(m).__name__ == "EVENT" and m.kind == 1]
+    late = sum(1 for m in ev if m.detail.startswith("step finished"))
+    assert sum(m.code for m in ev) + late == st["deadline_misses"]
+    states = [m for m in msgs if type(m).__name__ == "STATE"]
+    # STATE carries the count so far (a step's own lateness is known only after its STATE went out)
+    assert 0 <= st["deadline_misses"] - states[-1].deadline_misses <= 1
+    assert all(s.time_us == s.step_count * 5000 for s in states)
+
+
+def test_unprivileged_fallback_line():
+    d = tempfile.mkdtemp(prefix="classrt-nobody-")
+    try:
+        os.chmod(d, 0o777)
+        cfg = os.path.join(d, "run.cfg")
+        with open(cfg, "w") as f:
+            f.write(config_text(**{"sim__duration_s": "0.5"}))
+        os.chmod(cfg, 0o644)
+        stats = os.path.join(d, "s.json")
+        p = subprocess.run(["setpriv", "--reuid", "nobody", "--regid", "nogroup", "--clear-groups",
+                            "--inh-caps=-all", str(NATIVE), "--config", cfg, "--stats", stats],
+                           capture_output=True, text=True, timeout=20)
+        assert p.returncode == 0, p.stderr
+        lines = [l for l in p.stderr.splitlines() if "scheduling:" in l]
+        assert len(lines) == 1, p.stderr
+        assert "SCHED_OTHER" in lines[0] and "SCHED_DEADLINE refused: Operation not permitted" in lines[0]
+        assert "SCHED_FIFO refused" in lines[0]
+        assert json.load(open(stats))["sched_policy"] == "SCHED_OTHER"
+    finally:
+        subprocess.run(["rm", "-rf", d])
+
+
+def test_kill_9_leaves_readable_log(tmp_path):
+    log = tmp_path / "t.log"
+    rt = Classrt(tmp_path, ["--log", str(log), "--quiet"], config_text())
+    time.sleep(1.0)
+    rt.proc.send_signal(signal.SIGKILL)
+    rt.proc.wait(10)
+    msgs, counters = read_log(log)
+    states = [m for m in msgs if type(m).__name__ == "STATE"]
+    assert len(states) >= 150
+    assert sum(v for k, v in counters.items() if k != "frames") == 0      # whole frames only
+    steps = [s.step_count for s in states]
+    assert steps == list(range(steps[0], steps[0] + len(steps))) or len(set(steps)) == len(steps)
+
+
+def test_command_line_surface(tmp_path):
+    v = subprocess.run([str(NATIVE), "--version"], capture_output=True, text=True, timeout=5)
+    assert v.returncode == 0 and v.stdout.startswith("classrt ") and "protocol 1" in v.stdout
+    h = subprocess.run([str(NATIVE), "--help"], capture_output=True, text=True, timeout=5)
+    assert h.returncode == 0 and "--lockstep" in h.stdout and "--selftest" in h.stdout
+    u = subprocess.run([str(NATIVE), "--bogus"], capture_output=True, text=True, timeout=5)
+    assert u.returncode == 2 and "--bogus" in u.stderr
+    bad = tmp_path / "bad.cfg"
+    bad.write_text(config_text() + "rt.priority = 300\n")
+    b = subprocess.run([str(NATIVE), "--config", str(bad)], capture_output=True, text=True, timeout=5)
+    assert b.returncode == 2 and "rt.priority" in b.stderr and "line 8" in b.stderr
+    bad.write_text(config_text(**{"links__x__device": '"/nonexistent/ttyX"', "links__x__role": '"fc"'}))
+    b = subprocess.run([str(NATIVE), "--config", str(bad)], capture_output=True, text=True, timeout=5)
+    assert b.returncode == 2 and "/nonexistent/ttyX" in b.stderr
+    s = subprocess.run([str(NATIVE), "--selftest"], capture_output=True, text=True, timeout=30)
+    assert s.returncode == 0 and "selftest: PASS" in s.stdout
+
+
+def test_telemetry_every_step_no_loss_over_tcp(tmp_path):
+    """--wait-start: controller and observer connect, START(realtime); 2 s at 200 Hz with STATE every
+    step: the observer receives every STATE the loop produced, in order, none lost."""
+    from classrt_util import Client
+    from classhil.protocol import START, ENUMS
+    rt = Classrt(tmp_path, ["--wait-start", "--stats", str(tmp_path / "s.json"), "--quiet"],
+                 config_text(**{"sim__duration_s": "2", "rt__telemetry_every": "1"}))
+    ctl = Client(rt.port)
+    ctl.recv("HELLO")
+    obs = Client(rt.port, role=1)
+    obs.recv("HELLO")
+    ctl.send(START(mode=ENUMS["run_mode"].realtime, rate=1.0))
+    states = []
+    end = time.monotonic() + 10
+    while rt.proc.poll() is None and time.monotonic() < end:
+        states += [m for m in obs.drain(0.2) if type(m).__name__ == "STATE"]
+    states += [m for m in obs.drain(0.3) if type(m).__name__ == "STATE"]
+    assert rt.wait(10) == 0
+    st = json.loads((tmp_path / "s.json").read_text())
+    assert len(states) == st["ticks"] and st["telemetry_dropped"] == 0
+    assert states[-1].time_us == 2_000_000
+    assert all(b.step_count > a.step_count for a, b in zip(states, states[1:]))
