@@ -164,3 +164,14 @@ void chl_atm_vrel(const double r_eci_m[3], const double v_eci_ms[3], double v_re
     v_rel_ms[1] = v_eci_ms[1] - CHL_OMEGA_EARTH_RAD_S * x;
     v_rel_ms[2] = v_eci_ms[2];
 }
+
+void chl_atm_vrel_axis(const double R_ei[3][3], const double r_eci_m[3], const double v_eci_ms[3],
+                       double v_rel_ms[3])
+{
+    const double *k = R_ei[2];            /* the rotation axis (ITRS z) in GCRS components */
+    const double *r = r_eci_m;
+    double w = CHL_OMEGA_EARTH_RAD_S;
+    v_rel_ms[0] = v_eci_ms[0] - w * (k[1] * r[2] - k[2] * r[1]);
+    v_rel_ms[1] = v_eci_ms[1] - w * (k[2] * r[0] - k[0] * r[2]);
+    v_rel_ms[2] = v_eci_ms[2] - w * (k[0] * r[1] - k[1] * r[0]);
+}

@@ -317,3 +317,82 @@ void chl_frame_similarity(const double R_ab[3][3], const double X_b[3][3], doubl
     eraTr((double(*)[3])R_ab, rt);
     eraRxr(t, rt, X_a);
 }
+
+/* ---- any frame to any frame ---------------------------------------------------------------- */
+
+/* R_{teme, eci} = (W R3(GMST82))^T R_{itrs, eci}: the same chain as chl_teme_to_gcrs, as a matrix. */
+static int teme_from_eci(chl_jd_t utc, const chl_eop_t *eop, double R[3][3])
+{
+    chl_jd_t tt, ut1;
+    if (tt_ut1(utc, eop, &tt, &ut1) != CHL_OK)
+        return CHL_E_RANGE;
+    double rz[3][3], pom[3][3], it[3][3], ei[3][3];
+    eraIr(rz);
+    eraRz(eraGmst82(ut1.jd1, ut1.jd2), rz);
+    eraPom00(eop->xp_rad, eop->yp_rad, 0.0, pom);
+    eraRxr(pom, rz, it);                  /* R_{itrs, teme} */
+    chl_gcrs_to_itrs_matrix_full(utc, eop, ei);
+    double itT[3][3];
+    eraTr(it, itT);
+    eraRxr(itT, ei, R);                   /* R_{teme, itrs} R_{itrs, eci} */
+    return isfinite(R[0][0]) ? CHL_OK : CHL_E_RANGE;
+}
+
+/* R_{ned, eci}: the geodetic NED rows (in ECEF) at the position, times R_{ecef, eci}. */
+static int ned_from_eci(chl_jd_t utc, const chl_eop_t *eop, const double r_eci_m[3], double R[3][3])
+{
+    double ei[3][3], r_e[3], lat, lon, h;
+    chl_gcrs_to_itrs_matrix_full(utc, eop, ei);
+    if (!isfinite(ei[0][0]))
+        return CHL_E_RANGE;
+    mv(ei, r_eci_m, r_e);
+    chl_ecef_to_geodetic(r_e, &lat, &lon, &h);
+    if (!isfinite(lat))
+        return CHL_E_ARG;
+    double sl = sin(lat), cl = cos(lat), so = sin(lon), co = cos(lon);
+    double ne[3][3] = {{-sl * co, -sl * so, cl}, {-so, co, 0.0}, {-cl * co, -cl * so, -sl}};
+    eraRxr(ne, ei, R);
+    return CHL_OK;
+}
+
+static int from_eci(chl_ref_frame_t f, chl_jd_t utc, const chl_eop_t *eop, const double r[3], const double v[3],
+                    double R[3][3])
+{
+    switch (f) {
+    case CHL_RF_ECI:
+        eraIr(R);
+        return CHL_OK;
+    case CHL_RF_ECEF:
+        chl_gcrs_to_itrs_matrix_full(utc, eop, R);
+        return isfinite(R[0][0]) ? CHL_OK : CHL_E_RANGE;
+    case CHL_RF_TEME:
+        return teme_from_eci(utc, eop, R);
+    case CHL_RF_LVLH: {
+        double R_il[3][3];
+        if (!r || !v || chl_lvlh_dcm(r, v, R_il) != CHL_OK)
+            return CHL_E_ARG;
+        eraTr(R_il, R);
+        return CHL_OK;
+    }
+    case CHL_RF_NED:
+        return r ? ned_from_eci(utc, eop, r, R) : CHL_E_ARG;
+    }
+    return CHL_E_ARG;
+}
+
+int chl_frame_dcm(chl_ref_frame_t to, chl_ref_frame_t from, chl_jd_t utc, const chl_eop_t *eop,
+                  const double r_eci_m[3], const double v_eci_ms[3], double R_to_from[3][3])
+{
+    double a[3][3], b[3][3], bT[3][3];
+    eop = eop_or_zero(eop);
+    int st = from_eci(to, utc, eop, r_eci_m, v_eci_ms, a);
+    if (st == CHL_OK)
+        st = from_eci(from, utc, eop, r_eci_m, v_eci_ms, b);
+    if (st != CHL_OK) {
+        eraIr(R_to_from);
+        return st;
+    }
+    eraTr(b, bT);
+    eraRxr(a, bT, R_to_from);             /* R_{to,eci} R_{eci,from} */
+    return CHL_OK;
+}

@@ -69,6 +69,16 @@ def test_ut1_uses_dut1():
     assert abs(_sec(timescale.utc_to_ut1(utc, -0.2), utc) + 0.2) < 1e-6
 
 
+@pytest.mark.parametrize("iso", ["1985-04-12T06:00:00", "2005-12-31T23:59:59.5", "2016-12-31T23:59:59.9",
+                                 "2017-01-01T00:00:00.2", "2021-08-03T17:45:00"])
+def test_ut1_matches_astropy_with_its_bundled_eop(iso):
+    # astropy's UT1 from its bundled IERS table (offline); ours from the same dUT1 as the optional EOP.
+    # Across a leap second dUT1 jumps by 1 s, which eraUtcut1 handles like astropy: 1 us.
+    t = Time(iso, scale="utc")
+    ours = timescale.utc_to_ut1((t.jd1, t.jd2), float(t.delta_ut1_utc))
+    assert abs(_sec(ours, (t.ut1.jd1, t.ut1.jd2))) < 1e-6
+
+
 def test_decimal_year_matches_astropy():
     for iso in ("2000-01-01T00:00:00", "2020-07-02T12:00:00", "2023-12-31T23:00:00", "2024-03-01T06:00:00"):
         t = Time(iso, scale="utc")

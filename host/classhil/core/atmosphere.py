@@ -36,14 +36,21 @@ def density(alt_km, model="exponential", r_eci_km=None, r_sun_km=None, n=4, f107
     return float(out[0]) if alt.ndim == 0 else out.reshape(alt.shape)
 
 
-def relative_velocity(r_eci_km, v_eci_km_s):
-    """v_rel = v - omega_E x r, the velocity relative to the co-rotating atmosphere (km/s)."""
+def relative_velocity(r_eci_km, v_eci_km_s, jd_utc=None, eop=None):
+    """v_rel = v - omega_E x r, the velocity relative to the co-rotating atmosphere (km/s, ECI axes).
+    Without a date omega_E is along ECI z (chl_atm_vrel); with jd_utc it is along the Earth's true
+    rotation axis at that date (chl_atm_vrel_axis), which differs by up to ~1.3 m/s in 2026."""
     r = np.ascontiguousarray(np.asarray(r_eci_km, float) * 1000.0)
     v = np.ascontiguousarray(np.asarray(v_eci_km_s, float) * 1000.0)
     if r.shape != (3,) or v.shape != (3,):
         raise ValueError("r_eci_km, v_eci_km_s: expected shape (3,)")
     out = np.empty(3)
-    lib.chl_atm_vrel(_dptr(r), _dptr(v), _dptr(out))
+    if jd_utc is None:
+        lib.chl_atm_vrel(_dptr(r), _dptr(v), _dptr(out))
+    else:
+        from .frames import gcrs_to_itrs_matrix
+        R = np.ascontiguousarray(gcrs_to_itrs_matrix(jd_utc, eop))
+        lib.chl_atm_vrel_axis(ffi.cast("double (*)[3]", ffi.from_buffer(R)), _dptr(r), _dptr(v), _dptr(out))
     return out / 1000.0
 
 

@@ -149,36 +149,45 @@ def lvlh_basis(r, v):
     return R
 
 
-FRAMES = ("eci", "ecef", "teme", "lvlh")
+FRAMES = ("eci", "ecef", "teme", "lvlh", "ned")
+_FRAME_ID = {"eci": lib.CHL_RF_ECI, "ecef": lib.CHL_RF_ECEF, "teme": lib.CHL_RF_TEME,
+             "lvlh": lib.CHL_RF_LVLH, "ned": lib.CHL_RF_NED}
 
 
-def _dcm_from_eci(frame, jd_utc, r_eci_km, v_eci_km_s, eop):
-    """R_{frame, eci}: frame components = R @ ECI components."""
-    if frame == "eci":
-        return np.eye(3)
-    if frame == "ecef":
-        return gcrs_to_itrs_matrix(jd_utc, eop)
-    if frame == "teme":
-        # TEME -> GCRS is a rotation M; row i of the output is M e_i, so the output is M^T = R_teme,eci.
-        return teme_to_eci(jd_utc, np.eye(3), eop=eop)
-    if frame == "lvlh":
-        if r_eci_km is None or v_eci_km_s is None:
-            raise ValueError("r_eci_km, v_eci_km_s: the LVLH frame needs the orbit state (ECI)")
-        return lvlh_basis(r_eci_km, v_eci_km_s).T
-    raise ValueError(f"frame: unknown frame {frame!r}; expected one of {FRAMES}")
+def _opt_vec(x, name):
+    if x is None:
+        return ffi.NULL, None
+    a = np.ascontiguousarray(x, dtype=float) * 1000.0
+    if a.shape != (3,):
+        raise ValueError(f"{name}: expected shape (3,), got {a.shape}")
+    return _dptr(a), a
 
 
 def frame_dcm(to_frame, from_frame, jd_utc=None, r_eci_km=None, v_eci_km_s=None, eop=None):
-    """R with v_to = R @ v_from between any two of FRAMES ("eci", "ecef", "teme", "lvlh").
-    ECEF and TEME need the date; LVLH needs the orbit state in ECI (r_eci_km, v_eci_km_s)."""
+    """R with v_to = R @ v_from between any two of FRAMES ("eci", "ecef", "teme", "lvlh", "ned"),
+    computed by chl_frame_dcm. ECEF, TEME and NED need the date; LVLH needs the orbit state in ECI
+    (r_eci_km, v_eci_km_s); NED (geodetic north-east-down at the satellite) needs r_eci_km."""
     for name, f in (("to_frame", to_frame), ("from_frame", from_frame)):
         if f not in FRAMES:
             raise ValueError(f"{name}: unknown frame {f!r}; expected one of {FRAMES}")
-        if f in ("ecef", "teme") and jd_utc is None:
+        if f in ("ecef", "teme", "ned") and jd_utc is None:
             raise ValueError(f"jd_utc: the {f.upper()} frame needs a date")
-    a = _dcm_from_eci(to_frame, jd_utc, r_eci_km, v_eci_km_s, eop)
-    b = _dcm_from_eci(from_frame, jd_utc, r_eci_km, v_eci_km_s, eop)
-    return a @ b.T
+        if f in ("lvlh", "ned") and r_eci_km is None:
+            raise ValueError(f"r_eci_km: the {f.upper()} frame needs the satellite position (ECI)")
+        if f == "lvlh" and v_eci_km_s is None:
+            raise ValueError("v_eci_km_s: the LVLH frame needs the orbit state (ECI)")
+    jd = as_jd(jd_utc) if jd_utc is not None else as_jd(2451545.0)
+    rp, _keep_r = _opt_vec(r_eci_km, "r_eci_km")
+    vp, _keep_v = _opt_vec(v_eci_km_s, "v_eci_km_s")
+    R = np.empty((3, 3))
+    st = lib.chl_frame_dcm(_FRAME_ID[to_frame], _FRAME_ID[from_frame], jd, as_eop(eop), rp, vp,
+                           ffi.cast("double (*)[3]", ffi.from_buffer(R)))
+    if st == lib.CHL_E_RANGE:
+        raise ValueError(f"jd_utc: {jd_utc!r} is outside the dates ERFA accepts")
+    if st != lib.CHL_OK:
+        raise ValueError("r_eci_km, v_eci_km_s: the LVLH/NED frame is undefined for this state "
+                         "(r zero or parallel to v)")
+    return R
 
 
 def convert_vector(vec, from_frame, to_frame, jd_utc=None, r_eci_km=None, v_eci_km_s=None, eop=None):

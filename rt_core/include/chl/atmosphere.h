@@ -46,7 +46,16 @@ double chl_atm_exponential(double alt_m);
 double chl_atm_harris_priester(const double r_eci_m[3], const double r_sun_eci_m[3], double alt_m,
                                int n, double f107);
 
-/* Velocity relative to the co-rotating atmosphere: v_rel = v - omega_E x r (omega_E along ECI z). */
+/* Velocity relative to the co-rotating atmosphere: v_rel = v - omega_E x r (omega_E along ECI z).
+ * GCRS z is not the Earth's rotation axis: precession since J2000 tilts the axis by ~20"/yr (0.15 deg
+ * in 2026), which moves v_rel by up to |omega_E x r| * tilt ~ 1.3 m/s in LEO (2e-4 of v). */
 void chl_atm_vrel(const double r_eci_m[3], const double v_eci_ms[3], double v_rel_ms[3]);
+/* The same about the Earth's rotation axis at the date: the ITRS z axis in GCRS, row 3 of R_ei
+ * (r_ecef = R_ei r_eci, e.g. from chl_gcrs_to_itrs_matrix), omega = CHL_OMEGA_EARTH_RAD_S R_ei^T e_z.
+ * The true axis (the CIP) is off the ITRS z axis by the polar motion (< 1 arcsec; zero with the
+ * default EOP), so this equals the velocity relative to the rotating Earth, R_ei^T v_ecef, to
+ * |omega x r| * polar motion < 2e-3 m/s (measured 8e-4 m/s against astropy). */
+void chl_atm_vrel_axis(const double R_ei[3][3], const double r_eci_m[3], const double v_eci_ms[3],
+                       double v_rel_ms[3]);
 
 #endif /* CHL_ATMOSPHERE_H */

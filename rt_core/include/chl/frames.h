@@ -77,6 +77,27 @@ void chl_spherical_to_ecef(double lat_rad, double lon_rad, double alt_m, double 
 int chl_lvlh_dcm(const double r_eci[3], const double v_eci[3], double R_il[3][3]);
 
 /* ---- helpers to move vectors and rotations between frames ----------------------------------- */
+/* Any of the frames, by name, for chl_frame_dcm. NED is the local WGS-84 north-east-down frame at the
+ * satellite's geodetic position (the frame of igrf_geodetic's field). */
+typedef enum {
+    CHL_RF_ECI = 0,   /* GCRS axes */
+    CHL_RF_ECEF = 1,  /* ITRS */
+    CHL_RF_TEME = 2,  /* SGP4's true equator, mean equinox */
+    CHL_RF_LVLH = 3,  /* the paper's LVLH at (r_eci, v_eci) */
+    CHL_RF_NED = 4     /* geodetic north, east, down at r_eci */
+} chl_ref_frame_t;
+#define CHL_RF_COUNT 5
+/* R_to_from with v_to = R v_from for any two frames (free vectors: directions, fields, torques; and
+ * positions, since every frame here has its origin at the Earth's centre except LVLH and NED, whose
+ * origin is the satellite). ECEF, TEME and NED need the UTC date (and eop, NULL = zero); LVLH needs
+ * r_eci_m and v_eci_ms, NED needs r_eci_m (metres: its geodetic latitude is taken). Arguments a
+ * frame does not need are ignored and may be NULL. Returns CHL_OK; CHL_E_ARG for an unknown frame,
+ * a missing state or a degenerate LVLH (r parallel to v); CHL_E_RANGE for a date ERFA rejects;
+ * R is the identity on error. A rotation R_{from,body} becomes R_{to,body} = R_to_from R_{from,body}
+ * (chl_frame_compose); a velocity between ECI and ECEF also needs the transport term, which
+ * chl_gcrs_to_itrs / chl_itrs_to_gcrs add. */
+int chl_frame_dcm(chl_ref_frame_t to, chl_ref_frame_t from, chl_jd_t utc, const chl_eop_t *eop,
+                  const double r_eci_m[3], const double v_eci_ms[3], double R_to_from[3][3]);
 void chl_frame_apply(const double R_ab[3][3], const double v_b[3], double v_a[3]);    /* v_a = R v_b */
 void chl_frame_apply_t(const double R_ab[3][3], const double v_a[3], double v_b[3]);  /* v_b = R^T v_a */
 void chl_frame_compose(const double R_ab[3][3], const double R_bc[3][3], double R_ac[3][3]);
