@@ -17,9 +17,9 @@ AVR_CC := avr-gcc
 AVR_CXX := avr-g++
 AVR_AR := avr-ar
 # -DDECIMAL_DIG: gcc-avr 5.4's float.h lacks it and the Arduino core's Print needs it.
-# SM_DELAY_MAX / CHP_RX_BUF_SIZE / SERIAL_RX_BUFFER_SIZE size the RAM buffers; every unit sees the same.
+# SM_DELAY_MAX / CHP_RX_BUF_SIZE size (uart.h its own rings) the RAM buffers; every unit sees the same.
 FW_AVR_DEFS := -mmcu=atmega328p -DF_CPU=16000000L -DARDUINO=10813 -DARDUINO_AVR_UNO -DARDUINO_ARCH_AVR \
-  -DDECIMAL_DIG=__DECIMAL_DIG__ -DSM_DELAY_MAX=8 -DCHP_RX_BUF_SIZE=112 -DSERIAL_RX_BUFFER_SIZE=128
+  -DDECIMAL_DIG=__DECIMAL_DIG__ -DSM_DELAY_MAX=8 -DCHP_RX_BUF_SIZE=112
 FW_AVR_INC := -I$(FW_CORE_DIR) -I$(FW_VARIANT_DIR) -Ifirmware/lib -Ifirmware/lib/sensor_model -Iprotocol/c \
   -Ifirmware/avr_common
 FW_AVR_OPT := -Os -ffunction-sections -fdata-sections
@@ -29,7 +29,7 @@ FW_WARN := -Wall -Wextra -Werror
 
 FW_CORE_SRC := $(wildcard $(FW_CORE_DIR)/*.c $(FW_CORE_DIR)/*.cpp $(FW_CORE_DIR)/*.S)
 FW_CORE_OBJ := $(patsubst $(FW_CORE_DIR)/%,$(FW_BUILD)/core/%.o,$(FW_CORE_SRC))
-FW_LIB_SRC := $(wildcard firmware/lib/*/*.c) $(wildcard protocol/c/*.c) firmware/avr_common/twi_slave.c
+FW_LIB_SRC := $(wildcard firmware/lib/*/*.c) $(wildcard protocol/c/*.c) firmware/avr_common/twi_slave.c firmware/avr_common/uart.c
 FW_LIB_OBJ := $(patsubst %,$(FW_BUILD)/obj/%.o,$(FW_LIB_SRC))
 FW_HEADERS := $(wildcard firmware/lib/*/*.h firmware/lib/*/*.inc protocol/c/*.h firmware/avr_common/*.h)
 

@@ -4,9 +4,10 @@
  *   FW_CHIP_NAME   HELLO node name, e.g. "lis3mdl"
  *   fw_chip_tick(uint64_t now_us) -> int      run the chip model (fw_<chip>_tick)
  *   fw_chip_model() -> sm_state_t *           the chip's sensor model
- * Serial link: CHP frames at FW_BAUD (1 Mbaud) from classrt (TRUTH, SENSOR_CONFIG, FAULT); the
- * emulator sends HELLO at boot and when it receives a HELLO, HEARTBEAT every second, and in
- * stream mode (pin D3 strapped to GND) a SENSOR frame for every new sample.
+ * Serial link: CHP frames at FW_BAUD (250 kbaud, see fw_link.h) from classrt (TRUTH, SENSOR_CONFIG,
+ * FAULT) through the interrupt-driven uart.c; the emulator sends HELLO at boot and when it receives
+ * a HELLO, HEARTBEAT every second, an EVENT (overrun) when received bytes were lost, and in stream
+ * mode (pin D3 strapped to GND) a SENSOR frame for every new sample, up to FW_STREAM_MAX_HZ.
  */
 #ifndef FW_SENSOR_SKETCH_H
 #define FW_SENSOR_SKETCH_H
@@ -17,11 +18,20 @@ extern "C" {
 #include "chp.h"
 #include "fw_node/fw_node.h"
 #include "twi_slave.h"
+#include "uart.h"
 }
 
-#ifndef FW_BAUD
-#define FW_BAUD 1000000UL
+#include "fw_link.h"
+
+/* Stream mode sends one SENSOR frame (39 B, 1.56 ms at 250 kbaud) per sample, and a sample costs up
+ * to 0.81 ms of CPU with noise on (make bench-firmware): 400 Hz (62 % of the line, ~40 % of the CPU)
+ * is what the sketch sustains with margin while it also takes TRUTH frames. A faster ODR in stream
+ * mode is refused with an EVENT (config_error, code = ODR period in us) and no SENSOR frames are sent
+ * until the ODR is lowered; the registers (I2C) keep working at any ODR. */
+#ifndef FW_STREAM_MAX_HZ
+#define FW_STREAM_MAX_HZ 400
 #endif
+#define FW_STREAM_MIN_PERIOD_US (1000000UL / FW_STREAM_MAX_HZ)
 #define FW_PIN_ADDR_SEL 2   /* SA1/SDO strap: open (pull-up) = high address, GND = low address */
 #define FW_PIN_STREAM 3     /* GND = stream mode: SENSOR frames on the serial port */
 
@@ -30,10 +40,11 @@ static uint16_t fw_tx_seq;
 static uint8_t fw_stream;
 static uint32_t fw_last_heartbeat_ms;
 static uint8_t fw_txbuf[48];
+static uint32_t fw_stream_refused_period;   /* ODR period last refused for streaming (0: none) */
 
 static void fw_send(int n)
 {
-    if (n > 0) Serial.write(fw_txbuf, (size_t)n);
+    if (n > 0) uart_write(fw_txbuf, (uint16_t)n);
 }
 
 static void fw_send_hello(void)
@@ -50,7 +61,7 @@ static void fw_send_heartbeat(void)
     m.rx_ok = fw_node.dec.frames;
     uint32_t rej = 0;
     for (uint8_t i = 0; i < CHP_N_REJECT; i++) rej += fw_node.dec.rejected[i];
-    m.rx_rejected = rej + fw_node.n_refused;
+    m.rx_rejected = rej + fw_node.n_refused;   /* frames damaged by lost bytes are in rej (overflow) */
     fw_send(chp_heartbeat_encode(&m, fw_tx_seq++, fw_simclock_now(&fw_node.clock, micros()), fw_txbuf,
                                  sizeof fw_txbuf));
 }
@@ -68,28 +79,53 @@ static uint8_t fw_strap_high(void)
 static void fw_sensor_setup(fw_regmap_t *rm)
 {
     fw_node.us_per_byte = (uint16_t)(10000000UL / FW_BAUD);  /* 8N1: 10 bits per byte */
-    Serial.begin(FW_BAUD);
+    uart_begin(FW_BAUD);
     twi_slave_begin(fw_node.i2c_address, rm);
     fw_send_hello();
 }
 
+/* Stream mode: the sample as a SENSOR frame, or (ODR above FW_STREAM_MAX_HZ) one EVENT per refused ODR. */
+static void fw_stream_sample(uint64_t now)
+{
+    const sm_state_t *sm = fw_chip_model();
+    uint32_t period = sm->cfg.odr_period_us;
+    if (period < FW_STREAM_MIN_PERIOD_US) {
+        if (period != fw_stream_refused_period) {
+            fw_stream_refused_period = period;
+            fw_link_event(CHP_EVENT_KIND_CONFIG_ERROR, (int32_t)period, 1e6f / (float)period,
+                          "stream odr above " FW_STR(FW_STREAM_MAX_HZ) " Hz refused", fw_tx_seq++, now);
+        }
+        return;
+    }
+    fw_stream_refused_period = 0;
+    fw_send(fw_node_sensor_frame(&fw_node, sm->out_counts, sm_flags(sm), sm->out_t_us, fw_tx_seq++, fw_txbuf,
+                                 sizeof fw_txbuf));
+}
+
 static void fw_sensor_loop(void)
 {
-    int budget = 64;  /* bytes per pass, so that a busy link cannot starve the chip */
-    while (budget-- > 0 && Serial.available() > 0) {
+    uint8_t budget = 64;  /* bytes per pass, so that a busy link cannot starve the chip */
+    uart_rx_t rx;
+    uint8_t got = 0;
+    while (budget-- > 0 && uart_read(&rx)) {
+        got = 1;
+        if (rx.after_loss) fw_decoder_mark_loss(&fw_node.dec);
+        if (rx.byte != 0) {   /* fast path: only a 0x00 delimiter can complete a frame */
+            chp_frame_t unused;
+            (void)chp_decoder_push(&fw_node.dec, rx.byte, &unused);
+            continue;
+        }
         chp_frame_t other;
-        int r = fw_node_rx(&fw_node, (uint8_t)Serial.read(), micros(), &other);
+        int r = fw_node_rx(&fw_node, rx.byte, rx.t_us, &other);
         if (r == FW_NODE_ADDRESS) twi_slave_set_address(fw_node.i2c_address);
         else if (r == FW_NODE_OTHER && other.id == CHP_HELLO_ID) fw_send_hello();
     }
     uint64_t now = fw_simclock_now(&fw_node.clock, micros());
     int rc = fw_chip_tick(now);
-    if (fw_stream && (rc == SM_NEW || rc == SM_OVERRUN)) {
-        const sm_state_t *sm = fw_chip_model();
-        fw_send(fw_node_sensor_frame(&fw_node, sm->out_counts, sm_flags(sm), sm->out_t_us, fw_tx_seq++, fw_txbuf,
-                                     sizeof fw_txbuf));
-    }
+    if (fw_stream && (rc == SM_NEW || rc == SM_OVERRUN)) fw_stream_sample(now);
+    fw_link_report_loss(&fw_tx_seq, now);
     uint32_t ms = millis();
+    fw_link_rx_idle(&fw_node.dec, got, ms);
     if ((uint32_t)(ms - fw_last_heartbeat_ms) >= 1000u) {
         fw_last_heartbeat_ms = ms;
         fw_send_heartbeat();

@@ -198,3 +198,12 @@ def test_driver_fault_turns_coils_off_and_ramps_back(fw):
     i10 = log[9][1]
     assert np.all(i10 < 0.2 + 0.02)  # back through the 20 A/s slew limit, no step
     assert np.all(np.abs(log[-1][1] - 1.0) < 0.02) and not log[-1][3] & lib.FW_HH_F_DRIVER_FAULT
+
+
+def test_supply_low_has_hysteresis(fw):
+    ffi, lib = fw
+    hh = make(fw)
+    bit = lib.FW_HH_F_SUPPLY_LOW
+    for v, want in [(12.0, 0), (10.49, bit), (10.9, bit), (11.0, 0), (10.6, 0), (float("nan"), bit), (11.5, 0)]:
+        lib.fw_hh_set_supply(hh, v, 10.5)
+        assert hh.faults & bit == want, (v, hh.faults)

@@ -136,3 +136,39 @@ def test_clock_compensates_serial_transfer_and_is_monotonic(fw, node):
     feed(fw, n, f2, local_us=6_100)  # a stamp behind the running estimate: the clock does not step back
     assert lib.fw_simclock_now(clk, 6_100) == 1_001_380  # held at the last estimate, then the new stamp rules
     assert lib.fw_simclock_now(clk, 7_000) == 1_001_780
+
+
+def test_a_gap_in_the_byte_stream_rejects_the_frame_instead_of_splicing(fw, node):
+    """Two identical TRUTH frames with exactly one frame's worth of bytes lost in between decode as one
+    valid frame (that is what COBS + CRC see); with the loss marked (fw_decoder_mark_loss, as the
+    sketches do for a byte the UART ring could not keep) the piece is rejected and counted as
+    overflow, and the next whole frame is accepted again."""
+    ffi, lib = fw
+    d, n, bus = node
+    f = encode_frame(TRUTH(sensor_id=3, kind=MAG, value=[1e-5, 0.0, 0.0], sample_time_us=1000, seq=1, time_us=0))
+    k = 17
+    spliced = f[:k] + f[k:]            # head of the first + tail of the second: byte-identical to f
+    assert feed(fw, n, spliced) == lib.FW_NODE_TRUTH       # undetectable without the loss mark
+    for b in f[:k]:
+        lib.fw_node_rx(n, b, 0, ffi.NULL)
+    lib.fw_decoder_mark_loss(lib.fw_node_decoder(n))       # 38 bytes lost here
+    res = [lib.fw_node_rx(n, b, 0, ffi.NULL) for b in f[k:]]
+    assert [r for r in res if r != lib.FW_NODE_NONE] == [lib.FW_NODE_REJECTED]
+    assert lib.fw_node_rejected(n, 6) == 1                 # -CHP_E_OVERFLOW
+    # a gap right after a delimiter: the next frame (missing its start) is rejected too, then all is well
+    lib.fw_decoder_mark_loss(lib.fw_node_decoder(n))
+    assert [r for r in (lib.fw_node_rx(n, b, 0, ffi.NULL) for b in f[5:]) if r != lib.FW_NODE_NONE] == \
+        [lib.FW_NODE_REJECTED]
+    assert feed(fw, n, f) == lib.FW_NODE_TRUTH
+    assert lib.fw_node_rejected(n, 6) == 2
+
+
+def test_a_frame_of_the_wrong_length_is_rejected(fw, node):
+    """Every message has a fixed size: a frame that lost bytes without a COBS error fails the length check."""
+    ffi, lib = fw
+    d, n, bus = node
+    f = encode_frame(TRUTH(sensor_id=3, kind=MAG, value=[1.0, 2.0, 3.0], sample_time_us=1000, seq=1, time_us=0))
+    short = f[:20] + f[21:]
+    res = [lib.fw_node_rx(n, b, 0, ffi.NULL) for b in short]
+    assert res[-1] == lib.FW_NODE_REJECTED
+    assert sum(lib.fw_node_rejected(n, r) for r in range(1, 7)) == 1

@@ -37,7 +37,6 @@ def configure(sim, noise=(0.0, 0.0, 0.0), seed=7):
                                    misalignment=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], noise_sd=list(noise),
                                    full_scale=math.radians(2000), odr_hz=0.0, latency_us=0, seed=seed,
                                    i2c_address=ADDR_HIGH))
-    sim.run_us(10_000)
 
 
 def read_xyz(sim):
@@ -76,7 +75,7 @@ def test_power_down_gives_no_data(sim):
 @pytest.mark.parametrize("fs", [0, 1, 2])
 def test_full_scale_sets_mdps_per_lsb(sim, fs):
     configure(sim)
-    sim.write_reg(ADDR_HIGH, CTRL4, fs << 4)
+    sim.write_reg(ADDR_HIGH, CTRL4, 0x80 | fs << 4)           # BDU, as a careful driver sets
     sim.write_reg(ADDR_HIGH, CTRL1, 0x0F)                     # PD = 1, XYZ on, 100 Hz
     w_dps = np.array([12.3417, -101.2093, 230.4478])          # inside +-245 dps, away from .5 counts
     send_truth(sim, SENSOR_ID, GYRO, np.radians(w_dps))
@@ -86,15 +85,16 @@ def test_full_scale_sets_mdps_per_lsb(sim, fs):
     want = [round_away(w * 1000.0 / MDPS[fs]) for w in w_dps]
     # float32 on the AVR: the count is exact unless the value sits within 1e-3 of a rounding edge
     assert list(got) == want, f"FS={fs}: {list(got)} != {want} ({MDPS[fs]} mdps/LSB)"
-    assert sim.read_reg(ADDR_HIGH, CTRL4) == fs << 4
+    assert sim.read_reg(ADDR_HIGH, CTRL4) == 0x80 | fs << 4
 
 
 def test_saturation_and_data_rate(sim):
     configure(sim)
-    sim.write_reg(ADDR_HIGH, CTRL4, 0x00)
+    sim.write_reg(ADDR_HIGH, CTRL4, 0x80)                     # BDU
     sim.write_reg(ADDR_HIGH, CTRL1, 0x0F)
     send_truth(sim, SENSOR_ID, GYRO, np.radians([300.0, -300.0, 1.0]))   # beyond +-286.7 dps of int16
     sim.run_us(3 * P100)
+    assert sim.read_reg(ADDR_HIGH, STATUS) & 0x08             # ZYXDA before the burst, as a driver polls
     got, _ = read_xyz(sim)
     assert list(got) == [32767, -32768, round_away(1000.0 / 8.75)]
     rises, t_end = [], sim.t_us + 10 * P100
@@ -112,7 +112,7 @@ def test_saturation_and_data_rate(sim):
 def test_noise_matches_configured_sigma(sim):
     sigma = np.radians([0.2, 0.3, 0.4])                       # 22.9, 34.3, 45.7 LSB at 245 dps
     configure(sim, noise=sigma)
-    sim.write_reg(ADDR_HIGH, CTRL4, 0x00)
+    sim.write_reg(ADDR_HIGH, CTRL4, 0x80)                     # BDU: no axis half from the next sample
     sim.write_reg(ADDR_HIGH, CTRL1, 0x0F)
     w = np.radians([5.0, -7.0, 9.0])
     send_truth(sim, SENSOR_ID, GYRO, w)

@@ -20,6 +20,8 @@ from classhil.protocol import HELMHOLTZ_SETPOINT, HELMHOLTZ_STATUS, HELLO, Frame
 R, L, V = 4.0, 0.010, 12.0            # ohm, henry, volt: tau = 2.5 ms
 ADC_A = 5.0 / 512                     # A per ADC count of the current sensor
 WATCHDOG_BIT = 0x10
+SUPPLY_LOW_BIT = 0x04
+SUPPLY_DIVIDER = 4.0                  # the sketch's default: 30 k over 10 k on A3
 B_SET = [1.0e-4, -0.5e-4, 1.5e-4]     # T -> 1, -0.5, 1.5 A through K = 1e-4 T/A
 I_WANT = np.array([1.0, -0.5, 1.5])
 
@@ -30,6 +32,7 @@ def sim():
     with FirmwareSim("helmholtz", pins={"D2": 1}) as s:     # D2 high: no H-bridge fault
         for axis, (pwm, d, adc) in enumerate([("D9", "D7", 0), ("D10", "D8", 1), ("D3", "D4", 2)]):
             s.coil(axis, pwm=pwm, dir=d, dir_invert=1, adc=adc, r=R, l=L, v=V, mv_per_a=500, zero_mv=2500)
+        s.adc(3, V / SUPPLY_DIVIDER * 1000)                  # the coil supply through its divider on A3
         s.run_us(20_000)
         yield s
 
@@ -138,6 +141,30 @@ def test_driver_fault_line_turns_every_coil_off(sim):
     hold_setpoint(sim, B_SET, 150_000)
     i, _ = sim.coils()
     assert np.allclose(i, I_WANT, atol=3 * ADC_A), i
+
+
+def test_supply_low_follows_the_supply_divider_with_hysteresis(sim):
+    """A3 reads the coil supply through the 4:1 divider: at 12 V no flag; sagging to 10 V (below the
+    10.5 V minimum) sets supply_low in HELMHOLTZ_STATUS while the loop keeps running; 10.8 V (inside
+    the 0.5 V hysteresis) keeps it; 11.2 V clears it."""
+    dec = FrameDecoder()
+
+    def flags_at(volts):
+        sim.adc(3, volts / SUPPLY_DIVIDER * 1000)
+        hold_setpoint(sim, B_SET, 60_000)
+        st = [m for m in received(sim, dec) if isinstance(m, HELMHOLTZ_STATUS)]
+        assert st, "no HELMHOLTZ_STATUS"
+        return st[-1].fault_flags
+
+    try:
+        assert flags_at(12.0) & SUPPLY_LOW_BIT == 0
+        assert flags_at(10.0) & SUPPLY_LOW_BIT
+        _, duty = sim.coils()
+        assert any(d != 0.0 for d in duty), "the loops keep driving at a low supply"
+        assert flags_at(10.8) & SUPPLY_LOW_BIT
+        assert flags_at(11.2) & SUPPLY_LOW_BIT == 0
+    finally:
+        sim.adc(3, V / SUPPLY_DIVIDER * 1000)
 
 
 def test_calibration_over_the_link_survives_a_reset_in_eeprom(sim):

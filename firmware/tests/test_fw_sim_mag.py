@@ -1,7 +1,7 @@
 """The real arduino_mag ELF (LIS3MDL emulator) under simavr, read as a flight-computer driver would.
 
 The harness (firmware/sim/harness) runs build/firmware/arduino_mag.elf cycle-accurately on an
-ATmega328P at 16 MHz, plays the I2C master at 100 kHz and the serial link at 1 Mbaud. Expected
+ATmega328P at 16 MHz, plays the I2C master at 100 kHz and the serial link at 250 kbaud. Expected
 values come from the LIS3MDL datasheet (ST DocID024204: WHO_AM_I 0x3D, 6842/3421/2281/1711
 LSB/gauss, ODR table, STATUS bits) and from the error model the test itself configures.
 """
@@ -40,11 +40,12 @@ def configure(sim, noise_t=(0.0, 0.0, 0.0), latency_us=0, seed=1, bias=(0.0, 0.0
                                    misalignment=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], noise_sd=list(noise_t),
                                    full_scale=16e-4, odr_hz=0.0, latency_us=latency_us, seed=seed,
                                    i2c_address=ADDR_HIGH))
-    sim.run_us(10_000)   # let the firmware work off its serial backlog before a TRUTH sets its clock
 
 
-def start(sim, fs=0, ctrl1=0x1C, bdu=False):
-    """Continuous conversion (CTRL_REG3.MD = 00), full scale fs, ODR from ctrl1, BDU on request."""
+
+def start(sim, fs=0, ctrl1=0x1C, bdu=True):
+    """Continuous conversion (CTRL_REG3.MD = 00), full scale fs, ODR from ctrl1, BDU unless told not to
+    (without it a burst may straddle an update, as on the chip: a careful driver sets it)."""
     sim.write_reg(ADDR_HIGH, CTRL2, fs << 5)
     sim.write_reg(ADDR_HIGH, CTRL1, ctrl1)
     sim.write_reg(ADDR_HIGH, CTRL5, 0x40 if bdu else 0x00)
@@ -54,6 +55,15 @@ def start(sim, fs=0, ctrl1=0x1C, bdu=False):
 def read_xyz(sim):
     data, dur = sim.i2c_read(ADDR_HIGH, OUT_X_L | AUTOINC, 6)
     return np.frombuffer(data, dtype="<i2").astype(int), dur
+
+
+def read_new(sim, timeout_polls=100):
+    """What a driver does: poll STATUS.ZYXDA, then burst the six OUT bytes."""
+    for _ in range(timeout_polls):
+        if sim.read_reg(ADDR_HIGH, STATUS) & 0x08:
+            return read_xyz(sim)
+        sim.run_us(500)
+    raise AssertionError("ZYXDA never rose")
 
 
 def round_away(x):
@@ -95,8 +105,9 @@ def test_full_scale_sets_lsb_per_gauss(sim, fs):
     start(sim, fs=fs)
     b_gauss = np.array([0.4137, -1.2291, 3.3012])          # within +-4 gauss, away from .5 counts
     send_truth(sim, SENSOR_ID, MAG, b_gauss * 1e-4)
-    sim.run_us(3 * P80)
-    got, _ = read_xyz(sim)
+    sim.run_us(2 * P80)
+    read_xyz(sim)                                           # the sample in flight at the truth
+    got, _ = read_new(sim)
     want = [round_away(b * SENS[fs]) for b in b_gauss]
     assert list(got) == want, f"FS={fs}: {list(got)} != {want} ({SENS[fs]} LSB/gauss)"
 
@@ -105,8 +116,9 @@ def test_saturation_at_full_scale(sim):
     configure(sim)
     start(sim, fs=0)
     send_truth(sim, SENSOR_ID, MAG, [5.5e-4, -7e-4, 1e-4])   # 5.5 G, -7 G beyond +-4.79 G of int16
-    sim.run_us(3 * P80)
-    got, _ = read_xyz(sim)
+    sim.run_us(2 * P80)
+    read_xyz(sim)
+    got, _ = read_new(sim)
     assert list(got) == [32767, -32768, 6842]
 
 
@@ -209,11 +221,11 @@ def test_latency_delivers_a_truth_step_late(sim, latency_us):
     seen_end = sim.t_us
     print(f"\nlatency {latency_us} us: step at {tb:.0f} us, sampled at {t_k:.0f}, due {t_ready:.0f} us, "
           f"seen by the burst {prev_start:.0f}..{seen_end:.0f} us")
-    # Not visible before it is due; visible within 2.5 ms after (the emulator's clock follows the
-    # TRUTH stamp up to its serial decoding delay, ~1 ms here, plus one 1 ms burst). One sample
-    # too early or too late would be 12.5 ms off.
+    # Not visible before it is due; visible within 1.5 ms after (the emulator's clock is within
+    # ~30 us of the TRUTH stamp, a sample reaches the registers within ~0.3 ms of its instant, plus
+    # one 1 ms burst). One sample too early or too late would be 12.5 ms off.
     assert seen_end >= t_ready
-    assert prev_start <= t_ready + 2500
+    assert prev_start <= t_ready + 1500
 
 
 def test_faults_commanded_over_the_link(sim):
@@ -310,8 +322,8 @@ def test_stream_mode_sends_sensor_frames_at_the_odr():
 
 
 def test_a_steady_truth_stream_is_taken_whole():
-    """TRUTH at 200 Hz on the 1 Mbaud link for ~1 s: HEARTBEAT counts every frame, none refused.
-    (Measured limit, see firmware/sim/README.md: 500 Hz is still whole, 1 kHz is not.)"""
+    """TRUTH at 200 Hz on the 250 kbaud link for ~1 s: HEARTBEAT counts every frame, none refused.
+    (500 Hz: test_fw_sim_link.py.)"""
     from classhil.protocol import HEARTBEAT, TRUTH, FrameDecoder, encode_frame
     build("arduino_mag")
     with FirmwareSim("arduino_mag", pins={"D2": 1, "D3": 1}) as s:

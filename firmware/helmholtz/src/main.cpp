@@ -6,16 +6,24 @@
 
 extern "C" {
 #include "chp.h"
+#include "fw_node/fw_node.h"
 #include "helmholtz/helmholtz.h"
+#include "uart.h"
 }
 
-#ifndef FW_BAUD
-#define FW_BAUD 1000000UL
-#endif
+#include "fw_link.h"
+
 #define LOOP_US 1000u            /* control period */
 #define STATUS_US 20000u         /* HELMHOLTZ_STATUS at 50 Hz */
 #define CAL_EEPROM_ADDR 16
 #define PIN_DRIVER_FAULT 2       /* LOW = an H-bridge reports a fault: all coils off */
+#define PIN_SUPPLY A3            /* coil supply through a divider (SUPPLY_LOW below SUPPLY_MIN_V) */
+#ifndef SUPPLY_DIVIDER
+#define SUPPLY_DIVIDER 4.0f      /* V_supply / V_A3: 30 k over 10 k, 20 V full scale */
+#endif
+#ifndef SUPPLY_MIN_V
+#define SUPPLY_MIN_V 10.5f       /* a 12 V coil supply sagging below this sets SUPPLY_LOW */
+#endif
 
 static const uint8_t pin_pwm[3] = {9, 10, 3};    /* OC1A, OC1B, OC2B: 31.4 kHz phase-correct PWM */
 static const uint8_t pin_dir[3] = {7, 8, 4};
@@ -58,7 +66,7 @@ static void eeprom_service(void)
 
 static void send(int n)
 {
-    if (n > 0) Serial.write(txbuf, (size_t)n);
+    if (n > 0) uart_write(txbuf, (uint16_t)n);
 }
 
 static void send_hello(void)
@@ -91,12 +99,19 @@ static void send_heartbeat(void)
     send(chp_heartbeat_encode(&m, tx_seq++, micros(), txbuf, sizeof txbuf));
 }
 
+/* The newest setpoint, applied at the next control period: in a burst of setpoints only the last
+ * one matters, and converting each (K^-1, limits: float work) would make the sketch fall behind
+ * the serial line. */
+static chp_helmholtz_setpoint_t pending;
+static uint32_t pending_us;
+static uint8_t have_pending;
+
 static void on_frame(const chp_frame_t *f)
 {
     if (f->id == CHP_HELMHOLTZ_SETPOINT_ID) {
-        chp_helmholtz_setpoint_t m;
-        chp_helmholtz_setpoint_decode(f, &m);
-        fw_hh_setpoint(&hh, m.B, micros());
+        chp_helmholtz_setpoint_decode(f, &pending);
+        pending_us = micros();
+        have_pending = 1;
     } else if (f->id == CHP_HELMHOLTZ_CAL_ID) {
         chp_helmholtz_cal_t m;
         chp_helmholtz_cal_decode(f, &m);
@@ -118,7 +133,7 @@ static void drive(void)
 
 void setup()
 {
-    Serial.begin(FW_BAUD);
+    uart_begin(FW_BAUD);
     pinMode(PIN_DRIVER_FAULT, INPUT_PULLUP);
     for (uint8_t i = 0; i < 3; i++) {
         pinMode(pin_dir[i], OUTPUT);
@@ -138,15 +153,23 @@ void setup()
 
 void loop()
 {
-    int budget = 64;
-    while (budget-- > 0 && Serial.available() > 0) {
+    uint8_t budget = 64;
+    uart_rx_t rx;
+    uint8_t got = 0;
+    while (budget-- > 0 && uart_read(&rx)) {
+        got = 1;
+        if (rx.after_loss) fw_decoder_mark_loss(&dec);   /* the damaged frame is rejected and counted */
         chp_frame_t f;
-        if (chp_decoder_push(&dec, (uint8_t)Serial.read(), &f) == CHP_FRAME) on_frame(&f);
+        if (chp_decoder_push(&dec, rx.byte, &f) == CHP_FRAME) on_frame(&f);
     }
     uint32_t now = micros();
     if ((uint32_t)(now - last_loop_us) >= LOOP_US) {
         last_loop_us += LOOP_US;
         if ((uint32_t)(now - last_loop_us) >= LOOP_US) last_loop_us = now;  /* fell behind: no burst */
+        if (have_pending) {
+            have_pending = 0;
+            fw_hh_setpoint(&hh, pending.B, pending_us);
+        }
         uint16_t adc[3];
         for (uint8_t i = 0; i < 3; i++) adc[i] = (uint16_t)analogRead(pin_sense[i]);
         fw_hh_set_driver_fault(&hh, digitalRead(PIN_DRIVER_FAULT) == LOW);
@@ -155,12 +178,17 @@ void loop()
     }
     if ((uint32_t)(now - last_status_us) >= STATUS_US) {
         last_status_us = now;
+        /* the supply is slow: one 0.11 ms conversion per status frame, not per control period */
+        float v = (float)analogRead(PIN_SUPPLY) * (5.0f / 1024.0f) * SUPPLY_DIVIDER;
+        fw_hh_set_supply(&hh, v, SUPPLY_MIN_V);
         send_status();
     }
     uint32_t ms = millis();
+    fw_link_rx_idle(&dec, got, ms);
     if ((uint32_t)(ms - last_heartbeat_ms) >= 1000u) {
         last_heartbeat_ms = ms;
         send_heartbeat();
     }
+    fw_link_report_loss(&tx_seq, micros());
     eeprom_service();
 }

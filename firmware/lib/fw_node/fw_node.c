@@ -113,6 +113,19 @@ int fw_node_rx(fw_node_t *n, uint8_t byte, uint32_t local_us, chp_frame_t *other
     return r;
 }
 
+void fw_decoder_mark_loss(chp_decoder_t *d)
+{
+    /* the decoder's own "skip to the delimiter" state; check_frame then reports CHP_E_OVERFLOW */
+    d->overflow = 1;
+}
+
+chp_decoder_t *fw_node_decoder(fw_node_t *n) { return &n->dec; }
+
+uint32_t fw_node_rejected(const fw_node_t *n, int reason)
+{
+    return (reason > 0 && reason < CHP_N_REJECT) ? n->dec.rejected[reason] : 0u;
+}
+
 int fw_node_sensor_frame(const fw_node_t *n, const int32_t counts[3], uint8_t status, uint64_t t_us,
                          uint16_t seq, uint8_t *out, uint16_t cap)
 {

@@ -9,9 +9,14 @@
  *
  * Simulation clock: the emulator has no simulation time of its own; it estimates it as the
  * sample_time_us of the last TRUTH plus the transfer time of that frame on the serial line
- * (us_per_byte times its encoded size: the sender stamps a frame when it starts sending it; 0.38 ms
- * for a TRUTH frame at 1 Mbaud) plus the local microseconds elapsed since it was decoded.
- * The estimate never goes backwards.
+ * (us_per_byte times its encoded size: the sender stamps a frame when it starts sending it; 1.52 ms
+ * for a TRUTH frame at 250 kbaud) plus the local microseconds elapsed since its delimiter ARRIVED
+ * (the local_us given with the 0x00 byte: the sketches stamp it in the receive interrupt, so a
+ * backlog of undecoded bytes does not delay the clock). The estimate never goes backwards.
+ *
+ * Lost bytes: when the UART could not keep a byte, the sketch calls fw_decoder_mark_loss before
+ * pushing the next one; the frame being received is then skipped to its delimiter and counted as
+ * rejected (CHP_E_OVERFLOW), so two pieces of frames around a gap never decode as one.
  */
 #ifndef FW_NODE_H
 #define FW_NODE_H
@@ -57,7 +62,7 @@ typedef struct {
     int (*configure)(void *chip, const sm_config_t *cfg);
     sm_state_t *(*model)(void *chip);
     fw_simclock_t clock;
-    uint16_t us_per_byte;      /* serial line: 10 bits per byte (10 at 1 Mbaud); 0 = no compensation */
+    uint16_t us_per_byte;      /* serial line: 10 bits per byte (40 at 250 kbaud); 0 = no compensation */
     chp_decoder_t dec;         /* the link's streaming decoder */
     uint32_t n_applied;        /* frames applied */
     uint32_t n_refused;        /* frames for this node refused (bad value) */
@@ -72,9 +77,17 @@ int fw_node_config_from_msg(const chp_sensor_config_t *m, sm_config_t *cfg);
 
 /* One decoded frame at local time local_us: FW_NODE_TRUTH/CONFIG/FAULT/ADDRESS/OTHER/REFUSED. */
 int fw_node_handle(fw_node_t *n, const chp_frame_t *f, uint32_t local_us);
-/* One received byte: FW_NODE_NONE, REJECTED, or fw_node_handle's result for a completed frame;
+/* One received byte that arrived at local time local_us (only the 0x00 delimiter's time is used:
+ * it dates the frame): FW_NODE_NONE, REJECTED, or fw_node_handle's result for a completed frame;
  * for FW_NODE_OTHER the frame is copied to *other (if not NULL; valid until the next byte). */
 int fw_node_rx(fw_node_t *n, uint8_t byte, uint32_t local_us, chp_frame_t *other);
+
+/* Bytes were lost before the next byte pushed into d: the frame in progress (or, between frames,
+ * the next one) is skipped to its 0x00 delimiter and counted in d->rejected[-CHP_E_OVERFLOW]. */
+void fw_decoder_mark_loss(chp_decoder_t *d);
+/* The node's decoder, and its count of frames rejected for reason -CHP_E_xxx (for the tests). */
+chp_decoder_t *fw_node_decoder(fw_node_t *n);
+uint32_t fw_node_rejected(const fw_node_t *n, int reason);
 
 /* SENSOR frame of a sample (stream mode): bytes written to out, or CHP_E_*. */
 int fw_node_sensor_frame(const fw_node_t *n, const int32_t counts[3], uint8_t status, uint64_t t_us,

@@ -170,6 +170,15 @@ void fw_hh_set_driver_fault(fw_hh_t *hh, int fault)
     else hh->faults &= (uint16_t)~FW_HH_F_DRIVER_FAULT;
 }
 
+void fw_hh_set_supply(fw_hh_t *hh, float v_supply, float v_min)
+{
+    int low = (hh->faults & FW_HH_F_SUPPLY_LOW) != 0;
+    if (!(v_supply == v_supply) || v_supply < v_min) low = 1;        /* NaN counts as low */
+    else if (v_supply >= v_min + FW_HH_SUPPLY_HYST_V) low = 0;       /* in between: unchanged */
+    if (low) hh->faults |= FW_HH_F_SUPPLY_LOW;
+    else hh->faults &= (uint16_t)~FW_HH_F_SUPPLY_LOW;
+}
+
 void fw_hh_status(const fw_hh_t *hh, float current[3], float duty[3], uint16_t *faults)
 {
     if (current) memcpy(current, hh->i_meas, sizeof hh->i_meas);

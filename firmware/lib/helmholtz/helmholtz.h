@@ -16,6 +16,10 @@
  * Overcurrent: |i_meas| > 1.25 i_max turns that coil off (duty 0) until the next setpoint.
  * Driver fault (fw_hh_set_driver_fault, from the H-bridges' fault line): every coil off, the
  * references and integrators held at zero, so that the currents ramp up again when it clears.
+ * Supply (fw_hh_set_supply, from a divider on the coil supply): SUPPLY_LOW while the measured supply
+ * is below v_min, cleared once it is back at v_min + FW_HH_SUPPLY_HYST_V or more. The loops keep
+ * running (they close on current and compensate as far as the duty allows); the flag tells classrt
+ * that the setpoint currents may not be reached.
  * Status: currents, duties and the protocol's helmholtz_fault bits (FW_HH_F_*).
  * Calibration persists through fw_storage_t (the sketch maps it onto the EEPROM) as a record
  * with a magic, a version and a CRC-16 (chp_crc16, seed 0xFFFF); a bad record is refused and
@@ -43,6 +47,8 @@ extern "C" {
 #define FW_HH_F_SUPPLY_LOW 0x04
 #define FW_HH_F_SETPOINT_CLIPPED 0x08
 #define FW_HH_F_WATCHDOG 0x10
+
+#define FW_HH_SUPPLY_HYST_V 0.5f  /* V above v_min that clears SUPPLY_LOW */
 
 #define FW_HH_CAL_MAGIC 0x4843u  /* "HC" */
 #define FW_HH_CAL_VERSION 1
@@ -98,6 +104,9 @@ int fw_hh_setpoint(fw_hh_t *hh, const float B[3], uint32_t now_us);
 void fw_hh_step(fw_hh_t *hh, const uint16_t adc[3], uint32_t now_us, float dt_s);
 /* The H-bridges' fault input (1 = fault); applied from the next fw_hh_step. */
 void fw_hh_set_driver_fault(fw_hh_t *hh, int fault);
+/* The coil supply measured now (V) against its minimum v_min (V): sets or clears SUPPLY_LOW with
+ * FW_HH_SUPPLY_HYST_V of hysteresis; a non-finite reading counts as low. */
+void fw_hh_set_supply(fw_hh_t *hh, float v_supply, float v_min);
 /* Status frame content. */
 void fw_hh_status(const fw_hh_t *hh, float current[3], float duty[3], uint16_t *faults);
 

@@ -190,7 +190,11 @@ class FirmwareSim:
 
 
 # ---------------------------------------------------------------- CHP frames on the serial link
-UART_BYTE_US = 10.0   # 1 Mbaud, 8N1: the sketches' FW_BAUD
+UART_BAUD = 250_000   # the sketches' FW_BAUD (firmware/avr_common/fw_link.h)
+UART_BYTE_US = 10e6 / UART_BAUD   # 8N1: 10 bits per byte on a real line
+# simavr 1.6 moves bytes into UDR0 at 11 bit times each (it counts a parity bit), so a frame's last
+# byte lands one bit time per byte later than on a real 8N1 line.
+SIMAVR_BYTE_US = 11e6 / UART_BAUD
 
 
 def send_frames(sim: FirmwareSim, *msgs) -> float:
@@ -201,17 +205,17 @@ def send_frames(sim: FirmwareSim, *msgs) -> float:
     return sim.uart_drain()
 
 
-def send_truth(sim: FirmwareSim, sensor_id: int, kind: int, value, seq: int = 0) -> float:
-    """TRUTH stamped with the simulated time at which its last byte arrives, so that the emulator's
-    simulation clock (last TRUTH stamp + local time since) follows the harness clock. Returns that
+def send_truth(sim: FirmwareSim, sensor_id: int, kind: int, value, seq: int = 0, drain: bool = True) -> float:
+    """TRUTH stamped with the simulated time at which its first byte goes out (the link being idle),
+    the convention of classrt and fw_node: the emulator adds the frame's transfer time. Returns that
     stamp in us."""
     from classhil.protocol import TRUTH, encode_frame
-    probe = encode_frame(TRUTH(sensor_id=sensor_id, kind=kind, value=list(value), sample_time_us=0))
-    t = int(sim.time_us() + len(probe) * UART_BYTE_US)
+    t = int(sim.time_us())
     msg = TRUTH(sensor_id=sensor_id, kind=kind, value=[float(v) for v in value], sample_time_us=t,
                 seq=seq & 0xFFFF, time_us=t)
     sim.uart_send(encode_frame(msg))
-    sim.uart_drain()
+    if drain:
+        sim.uart_drain()
     return float(t)
 
 
