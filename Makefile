@@ -38,7 +38,8 @@ $(SETUP_STAMP): host/pyproject.toml scripts/system-packages.txt scripts/install-
 	@$(PIP) install -q --disable-pip-version-check -e 'host[dev]'
 	@touch $@
 
-setup: $(SETUP_STAMP) cffi
+# The package check runs every time (a dpkg query, well under a second) so a removed package is noticed.
+setup: system-deps $(SETUP_STAMP) cffi
 
 # Each cffi module is rebuilt when any C source, header or cdef under the folders it reads changes.
 CFFI_INPUTS := $(shell find rt_core/src rt_core/include rt_core/cffi protocol/c firmware/lib \
