@@ -1,0 +1,129 @@
+"""The `classhil` command: validate, run, plot, export, devices.
+
+Every command prints one clear line on bad input (naming the key, file or port) and exits with
+status 2; nothing is started before the whole configuration has been validated.
+"""
+import argparse
+import sys
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class UserError(Exception):
+    """A problem with what the user gave us (file, key, value, port): printed, never a traceback."""
+
+
+def _cmd_validate(args):
+    from classhil.run.configure import load_run_config
+    rc = load_run_config(args.config)
+    print(f"{args.config}: ok ({rc.describe()})")
+    return EXIT_OK
+
+
+def _cmd_run(args):
+    from classhil.run.runner import run
+    summary = run(args.config, out=args.out, lockstep=not args.realtime, target=args.target,
+                  duration_s=args.duration, quiet=args.quiet, plots=not args.no_plots,
+                  classrt=args.classrt, rate=args.rate)
+    return EXIT_INTERRUPTED if summary.get("interrupted") else EXIT_OK
+
+
+def _cmd_plot(args):
+    from classhil.plot.figures import plot_run
+    paths = plot_run(args.run, out_dir=args.out)
+    for p in paths:
+        print(p)
+    return EXIT_OK
+
+
+def _cmd_export(args):
+    from classhil.log.export import export_run
+    path = export_run(args.run, fmt=args.format, out=args.out)
+    print(path)
+    return EXIT_OK
+
+
+def _cmd_devices(args):
+    from classhil.devices import list_devices
+    rows = list_devices(ports=args.port or None, baud=args.baud, timeout_s=args.timeout)
+    if not rows:
+        print("no serial ports found")
+    for r in rows:
+        print(f"{r['port']:<20} {r['answer']}")
+    return EXIT_OK if all(r["ok"] for r in rows) or not args.port else EXIT_FAIL
+
+
+def parse_duration(text):
+    """'90', '90s', '5.5min', '2h', '2orbits' is not allowed: seconds, min or h."""
+    t = text.strip().lower()
+    for suffix, k in (("min", 60.0), ("ms", 1e-3), ("s", 1.0), ("h", 3600.0)):
+        if t.endswith(suffix):
+            t, scale = t[: -len(suffix)], k
+            break
+    else:
+        scale = 1.0
+    try:
+        v = float(t) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--duration {text!r}: give seconds, or a number with s, min or h")
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"--duration {text!r}: must be > 0")
+    return v
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="classhil", description="closed-loop HIL test system for CubeSats")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("validate", help="check a run configuration without starting anything")
+    s.add_argument("config")
+    s.set_defaults(func=_cmd_validate)
+
+    s = sub.add_parser("run", help="run a configuration (classrt + flight computer), log and plot it")
+    s.add_argument("config")
+    m = s.add_mutually_exclusive_group()
+    m.add_argument("--lockstep", action="store_true", help="simulation time driven by the emulator (default)")
+    m.add_argument("--realtime", action="store_true", help="wall-clock pacing (hardware in the loop)")
+    s.add_argument("--target", default="local", help="local (default) or ssh://user@host[:port]")
+    s.add_argument("--duration", type=parse_duration, help="override simulation.duration (s, min or h)")
+    s.add_argument("--out", help="run directory (default runs/<config name>)")
+    s.add_argument("--rate", type=float, default=1.0, help="real-time factor for --realtime (default 1)")
+    s.add_argument("--classrt", help="path of the classrt executable (default: the repository build)")
+    s.add_argument("--no-plots", action="store_true", help="do not write the PNG figures at the end")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("plot", help="write the PNG figures of a run directory")
+    s.add_argument("run")
+    s.add_argument("--out", help="folder for the PNGs (default RUN/plots)")
+    s.set_defaults(func=_cmd_plot)
+
+    s = sub.add_parser("export", help="export a run's telemetry as a table")
+    s.add_argument("run")
+    s.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    s.add_argument("--out", help="output file (default RUN/telemetry.<format>)")
+    s.set_defaults(func=_cmd_export)
+
+    s = sub.add_parser("devices", help="list serial ports and what answers HELLO on each")
+    s.add_argument("--port", action="append", help="probe only this port (repeatable)")
+    s.add_argument("--baud", type=int, default=115200)
+    s.add_argument("--timeout", type=float, default=2.5, help="seconds to wait for a HELLO reply (an Arduino "
+                   "needs ~1.5 s to boot after its port is opened)")
+    s.set_defaults(func=_cmd_devices)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as e:
+        print(f"classhil {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

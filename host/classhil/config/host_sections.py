@@ -1,0 +1,86 @@
+"""The host's sections of the run configuration: [fsw], [[devices]], [telemetry], [logging].
+
+[fsw] configures the built-in flight-computer emulator (classhil.fsw) or names an external flight
+computer on a serial port; [[devices]] lists the serial links classrt opens (emitted as classrt's
+links.<name>.* keys); [telemetry] and [logging] are read by the host only.
+Units are in the key names, as everywhere in the configuration.
+"""
+from __future__ import annotations
+
+import re
+
+from .schema import ConfigError, Field, Section, register_section
+
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,22}$")
+ROLES = ["sensor_emulator", "helmholtz", "fc"]
+
+FSW = register_section(Section("fsw", [
+    Field("kind", "str", "", "none", ["emulator", "external", "none"],
+          doc="emulator: classhil's built-in CAPSat ADCS; external: a real flight computer on a [[devices]] link; none: open loop"),
+    Field("mode", "str", "", "auto", ["auto", "bdot", "pointing"],
+          doc="auto: B-dot until the rate is low, then Earth pointing"),
+    Field("k_bdot", "float", "A m^2 per T/s", 1.0e6, (0.0, 1e12), doc="B-dot gain K (m = -K dB/dt)"),
+    Field("bdot_source", "str", "", "magnetometer", ["magnetometer", "gyro"],
+          doc="dB/dt from the four magnetometer readings of a cycle, or -omega x B from the gyros"),
+    Field("kp_nm", "float", "N m", 4.0e-6, (0.0, 1.0), doc="pointing law proportional gain kp"),
+    Field("kd_nms", "float", "N m s", 1.0e-3, (0.0, 10.0), doc="pointing law derivative gain kd"),
+    Field("m_coil_max_am2", "float", "A m^2", None, positive=True,
+          doc="dipole limit per coil the FSW assumes (default: the smallest coils.max_dipole_am2)"),
+    Field("rate_on_deg_s", "float", "deg/s", 0.3, positive=True, doc="switch to pointing below this rate"),
+    Field("rate_off_deg_s", "float", "deg/s", 1.0, positive=True, doc="back to B-dot above this rate"),
+    Field("switch_cycles", "int", "cycles", 3, (1, 10000), doc="cycles below rate_on before switching"),
+    Field("mag_resolution_nt", "float", "nT", 0.0, (0.0, 1e6), doc="readings below are not registered"),
+    Field("gyro_resolution_dps", "float", "deg/s", 0.0, (0.0, 100.0), doc="readings below are not registered"),
+    Field("n_mag", "int", "", 4, (1, 16)),
+    Field("t_mag_s", "float", "s", 0.4, positive=True, doc="serial time of one magnetometer reading"),
+    Field("n_gyro", "int", "", 4, (1, 16)),
+    Field("t_gyro_s", "float", "s", 0.2, positive=True, doc="serial time of one gyroscope reading"),
+    Field("t_coil_s", "float", "s", 0.2, positive=True, doc="serial time of one magnetorquer command"),
+    Field("t_hold_s", "float", "s", 0.5, positive=True, doc="all coils held on together"),
+    Field("t_cycle_s", "float", "s", 7.0, positive=True, doc="control cycle"),
+    Field("igrf_model", "int", "", 13, (13, 14), doc="the on-board field model's IGRF generation"),
+    Field("ekf_sigma_mag_deg", "float", "deg", 1.0, positive=True, doc="direction error of one magnetometer reading"),
+    Field("ekf_sigma_gyro_dps", "float", "deg/s/sqrt(Hz)", 0.01, positive=True),
+    Field("ekf_sigma_bias_dps", "float", "deg/s^2/sqrt(Hz)", 1e-5, positive=True),
+    Field("ekf_init_window_s", "float", "s", 600.0, positive=True, doc="batch start of the attitude filter"),
+    Field("port", "str", "", "", doc="kind = external: the [[devices]] name of the flight computer's link"),
+], order=200, doc="the flight computer: the built-in CAPSat ADCS emulator, or an external one"))
+
+
+def _emit_devices(rows, ctx):
+    out, seen = [], set()
+    for i, r in enumerate(rows):
+        key = f"devices[{i}]"
+        if not _NAME.match(r["name"]):
+            raise ConfigError(key + ".name", f"got {r['name']!r} (letters, digits and _, starting with a letter, "
+                              "at most 23 characters)")
+        if r["name"] in seen:
+            raise ConfigError(key + ".name", f"{r['name']!r} is used twice")
+        seen.add(r["name"])
+        if any(c in r["port"] for c in ' "\\\n') or not r["port"]:
+            raise ConfigError(key + ".port", f"got {r['port']!r} (a device path such as /dev/ttyUSB0)")
+        p = f"links.{r['name']}."
+        out += [(p + "device", r["port"]), (p + "baud", r["baud"]), (p + "role", r["role"])]
+    return out
+
+
+DEVICES = register_section(Section("devices", [
+    Field("name", "str", "", doc="link name (also used by fsw.port)"),
+    Field("port", "str", "path", doc="serial device, e.g. /dev/ttyUSB0 or /dev/serial/by-id/..."),
+    Field("baud", "int", "bit/s", 115200, (300, 4_000_000)),
+    Field("role", "str", "", allowed=ROLES),
+], emit=_emit_devices, array=True, order=210, doc="serial links of classrt ([[devices]], one table per port)"))
+
+
+TELEMETRY = register_section(Section("telemetry", [
+    Field("state_period_s", "float", "s", 1.0, (1e-3, 3600.0),
+          doc="lockstep: longest simulated time between two logged STATE frames"),
+    Field("progress_period_s", "float", "s (wall clock)", 0.5, (0.05, 60.0), doc="progress line refresh"),
+], order=220, doc="what the host records and shows while running"))
+
+
+LOGGING = register_section(Section("logging", [
+    Field("out_dir", "str", "path", "", doc="run directory (default runs/<config name>; --out overrides)"),
+    Field("plots", "bool", "", True, doc="write the PNG figures at the end of `classhil run`"),
+    Field("export", "str", "", "", ["", "csv", "parquet"], doc="also export the telemetry table at the end"),
+], order=230, doc="run directory and end-of-run products"))

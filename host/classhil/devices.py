@@ -1,0 +1,64 @@
+"""`classhil devices`: the serial ports present and what answers HELLO on each.
+
+Each port is opened at the given baud rate; HELLO (role controller) is sent every 0.5 s until a HELLO
+comes back or the timeout passes (an Arduino resets when its port is opened and needs ~1.5 s to boot).
+The answer is described: the peer's role, name and whether it was built from the same protocol spec;
+bytes that are not protocol frames, or silence, are reported as such.
+"""
+import time
+
+
+def _ports():
+    from serial.tools import list_ports
+    return sorted(p.device for p in list_ports.comports())
+
+
+def probe(port, baud=115200, timeout_s=2.5):
+    """Returns a dict: port, ok (a CHP peer of our spec answered), answer (one line for people)."""
+    import serial
+    from classhil import protocol as P
+    try:
+        ser = serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=1.0)
+    except (serial.SerialException, OSError, ValueError) as e:
+        why = getattr(e, "strerror", None) or str(e)
+        return {"port": port, "ok": False, "answer": f"cannot open: {why}"}
+    dec = P.FrameDecoder()
+    junk = 0
+    try:
+        hello = P.encode_frame(P.HELLO(protocol_version=P.PROTOCOL_VERSION, role=int(P.ENUMS["role"]["controller"]),
+                                       node_name="classhil-devices", spec_digest=P.SPEC_DIGEST))
+        end = time.monotonic() + timeout_s
+        next_send = 0.0
+        while time.monotonic() < end:
+            if time.monotonic() >= next_send:
+                ser.write(hello)
+                next_send = time.monotonic() + 0.5
+            data = ser.read(512)
+            if not data:
+                continue
+            for m in dec.feed(data):
+                if type(m).__name__ == "HELLO":
+                    return _describe(port, m, P)
+            junk += len(data)
+    except (serial.SerialException, OSError) as e:
+        return {"port": port, "ok": False, "answer": f"I/O error: {e}"}
+    finally:
+        ser.close()
+    if junk:
+        return {"port": port, "ok": False,
+                "answer": f"answers, but not with a classhil HELLO ({junk} bytes, no valid frame at {baud} baud: "
+                          "wrong baud rate or not a classhil device)"}
+    return {"port": port, "ok": False, "answer": f"no answer within {timeout_s:g} s"}
+
+
+def _describe(port, m, P):
+    role = P.ENUMS["role"](m.role).name if m.role in set(int(r) for r in P.ENUMS["role"]) else f"role {m.role}"
+    same = m.spec_digest == P.SPEC_DIGEST and m.protocol_version == P.PROTOCOL_VERSION
+    text = f"{role} '{m.node_name}' (protocol {m.protocol_version}, spec {m.spec_digest:08x})"
+    if not same:
+        text += f": built from another protocol spec (ours {P.PROTOCOL_VERSION}/{P.SPEC_DIGEST:08x}), rebuild its firmware"
+    return {"port": port, "ok": same, "answer": text, "role": role, "name": m.node_name}
+
+
+def list_devices(ports=None, baud=115200, timeout_s=2.5):
+    return [probe(p, baud, timeout_s) for p in (ports or _ports())]

@@ -1,0 +1,10 @@
+"""classhil.fsw: the CAPSat ADCS flight-computer emulator (flight software, not physics).
+
+    schedule   the ADCS cycle on one serial port (Figures 9-10)
+    laws       B-dot, PD Earth pointing relative to LVLH, torque -> dipole, the mode switch
+    estimator  the on-board multiplicative EKF (magnetometer + gyro), batch-started
+    onboard    the flight computer's own SGP4 orbit and IGRF field
+    emulator   FlightComputer: runs the cycle event by event against a link
+    links      the in-process link (classhil.core.Simulation); classrt's are in classhil.run
+    process    `python -m classhil.fsw`: the emulator as its own process, talking TCP to classrt
+"""

@@ -1,0 +1,152 @@
+"""The CAPSat flight-computer emulator: runs the ADCS cycle event by event against a link.
+
+The link is whatever the emulator talks to, exactly as the flight computer would: in lockstep the
+TCP link to classrt (each event time becomes a STEP), or an in-process loop over
+classhil.core.Simulation. It needs only three things from the link (see `Link`).
+"""
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from . import laws
+from .estimator import AttitudeEKF
+from .schedule import COIL_ORDER, CycleTiming, coil_dipoles, cycle_events
+
+
+class Link(Protocol):
+    def advance(self, t_s: float) -> None:
+        """Let simulation time run to t_s (lockstep: STEP; real time: wait)."""
+
+    def read_mag(self, index: int) -> np.ndarray:
+        """Magnetometer `index` now, body axes, tesla."""
+
+    def read_gyro(self, index: int) -> np.ndarray:
+        """Gyroscope `index` now, body axes, rad/s."""
+
+    def set_coil(self, index: int, dipole: float, on: bool) -> None:
+        """Command coil `index` of COIL_ORDER (signed dipole along its axis, A m^2) from now on."""
+
+
+@dataclass
+class FswParams:
+    mode: str = "auto"                     # auto (B-dot, then pointing), bdot, pointing
+    k_bdot: float = 2.0e4                  # A m^2 / (T/s)
+    kp: float = 2.0e-6                     # N m
+    kd: float = 4.0e-4                     # N m s
+    m_coil_max: float = 0.1                # A m^2 per coil (two per axis)
+    rate_on_deg_s: float = 0.3             # switch to pointing below this ...
+    rate_off_deg_s: float = 1.0            # ... and back to B-dot above this
+    switch_cycles: int = 3
+    mag_resolution_t: float = 0.0          # readings below it are not registered (paper)
+    gyro_resolution_rad_s: float = 0.0
+    bdot_source: str = "magnetometer"      # magnetometer: slope of the four readings; gyro: -omega x B
+    timing: CycleTiming = field(default_factory=CycleTiming)
+    ekf: dict = field(default_factory=dict)
+    coil_axes: list | None = None          # six unit axes, body; None: +X, +Y, +Z, +X, +Y, +Z
+    igrf_model: int = 13                   # the on-board field model
+
+    def check(self):
+        self.timing.check()
+        for name in ("k_bdot", "kp", "kd", "m_coil_max"):
+            if not getattr(self, name) >= 0 or not np.isfinite(getattr(self, name)):
+                raise ValueError(f"fsw.{name} must be a finite number >= 0 (got {getattr(self, name)})")
+        if self.bdot_source not in ("magnetometer", "gyro"):
+            raise ValueError(f"fsw.bdot_source must be magnetometer or gyro (got {self.bdot_source!r})")
+        laws.ModeSwitch(self.mode)
+
+
+@dataclass
+class CycleRecord:
+    t_s: float
+    mode: str
+    m_cmd: np.ndarray
+    rate_est: float
+    ekf_ready: bool
+    q_ib_est: np.ndarray | None
+
+
+class FlightComputer:
+    """One emulated ADCS flight computer.
+
+    reference(t_s) -> (r_eci m, v_eci m/s, b_eci T) is the on-board orbit and field model; it is
+    needed for pointing only (B-dot uses the magnetometers alone).
+    """
+
+    def __init__(self, link: Link, params: FswParams, reference: Callable | None = None, t0_s=0.0):
+        params.check()
+        self.link, self.p, self.reference = link, params, reference
+        self.events = cycle_events(params.timing)
+        self.ekf = AttitudeEKF(**params.ekf)
+        self.switch = laws.ModeSwitch(params.mode, np.radians(params.rate_on_deg_s),
+                                      np.radians(params.rate_off_deg_s), params.switch_cycles)
+        if self.switch.mode == "pointing" and reference is None:
+            raise ValueError("fsw.mode = pointing needs the on-board orbit (orbit.tle)")
+        self.t_cycle0 = t0_s
+        self.records: list[CycleRecord] = []
+        self._coil_cmd = [0.0] * len(COIL_ORDER)
+        self._coils_on = [False] * len(COIL_ORDER)
+
+    # --- one cycle ------------------------------------------------------------------------------
+    def run_cycle(self):
+        t0 = self.t_cycle0
+        self.link.advance(t0)              # a state at every cycle start (the cycle plots begin there)
+        mags, gyros = [], []
+        for ev in self.events:
+            t = t0 + ev.t_s
+            if ev.kind == "end":
+                break
+            self.link.advance(t)
+            if ev.kind == "mag":
+                assert not any(self._coils_on), "magnetometer read while a torquer is on"
+                b = laws.above_resolution(self.link.read_mag(ev.index), self.p.mag_resolution_t)
+                mags.append((t, b))
+            elif ev.kind == "gyro":
+                w = laws.above_resolution(self.link.read_gyro(ev.index), self.p.gyro_resolution_rad_s)
+                gyros.append((t, w))
+            elif ev.kind == "control":
+                self._control(t, mags, gyros)
+            elif ev.kind == "coil_on":
+                self._set(ev.index, True)
+            elif ev.kind == "coil_off":
+                self._set(ev.index, False)
+        self.t_cycle0 = t0 + self.p.timing.t_cycle_s
+
+    def run_until(self, t_end_s, on_cycle=None):
+        while self.t_cycle0 + self.p.timing.t_cycle_s <= t_end_s + 1e-9:
+            self.run_cycle()
+            if on_cycle:
+                on_cycle(self)
+        self.link.advance(t_end_s)
+
+    def _set(self, k, on):
+        self._coils_on[k] = on
+        self.link.set_coil(k, self._coil_cmd[k] if on else 0.0, on)
+
+    # --- the flight software proper -------------------------------------------------------------
+    def _control(self, t, mags, gyros):
+        # in time order: the magnetometer updates (propagated with the last rate), then this cycle's gyros
+        if self.reference is not None:
+            for tm, b in mags:
+                self.ekf.magnetometer(tm, b, self.reference(tm)[2])
+        w_meas = np.mean([w for _, w in gyros], axis=0)
+        t_gyro = float(np.mean([tg for tg, _ in gyros]))
+        self.ekf.gyro(t_gyro, w_meas)      # the rate estimate used until the next cycle's gyros
+        self.ekf.propagate_to(t)
+        rate = float(np.linalg.norm(self.ekf.omega))
+        mode = self.switch.update(rate)
+        b_now = mags[-1][1]
+        if mode == "pointing" and self.ekf.ready:
+            r, v, _ = self.reference(t)
+            q_lb, w_br = laws.lvlh_error(self.ekf.q, self.ekf.omega, r, v)
+            u = laws.pd_pointing(q_lb, w_br, self.p.kp, self.p.kd)
+            m = laws.torque_to_dipole(u, b_now)
+        elif mode == "pointing":
+            m = np.zeros(3)                # no attitude yet: wait for the estimator to start
+        elif self.p.bdot_source == "gyro":
+            m = laws.bdot(-np.cross(self.ekf.omega, b_now), self.p.k_bdot)
+        else:
+            m = laws.bdot(laws.bdot_slope([x[0] for x in mags], [x[1] for x in mags]), self.p.k_bdot)
+        self._coil_cmd, m_sat = coil_dipoles(m, self.p.m_coil_max, self.p.coil_axes)
+        q_est = None if self.ekf.q is None else self.ekf.q.copy()
+        self.records.append(CycleRecord(t, mode, np.array(m_sat), rate, self.ekf.ready, q_est))

@@ -1,0 +1,125 @@
+"""Reads the raw framed telemetry log (telemetry.chp) back into arrays.
+
+The log is a plain concatenation of protocol frames, as they went over the wire. The decoder
+resynchronises on damage, so a log cut by a crash or kill -9 reads up to its last complete frame.
+"""
+from pathlib import Path
+
+import numpy as np
+
+from classhil.run.rundir import LOG_NAME
+
+CHUNK = 1 << 20
+
+
+def iter_messages(path, only=None):
+    """Messages of the log in order. only: a set of message names; other frames are skipped by
+    their id before decoding (the log holds every frame of the session, most of them not needed)."""
+    from classhil import protocol
+    want = None if only is None else {protocol.MESSAGES[n].SPEC.id for n in only}
+    dec = protocol.FrameDecoder()
+    rest = b""
+    with open(path, "rb") as f:
+        while True:
+            data = f.read(CHUNK)
+            if not data:
+                break
+            data = rest + data
+            end = data.rfind(0)
+            rest = data[end + 1:]
+            for raw in data[: end + 1].split(b"\x00"):
+                # COBS: the first block of a frame starts with the message id (never 0)
+                if raw and (want is None or (len(raw) > 1 and raw[0] >= 2 and raw[1] in want)):
+                    yield from dec.feed(raw + b"\x00")
+    # a cut last frame (kill -9) has no delimiter and is dropped here
+
+
+def log_path(run):
+    p = Path(run)
+    if p.is_dir():
+        p = p / LOG_NAME
+    if not p.exists():
+        raise FileNotFoundError(f"{p}: no telemetry log (is this a classhil run directory?)")
+    return p
+
+
+# STATE field -> export column prefix and per-axis suffixes
+STATE_COLUMNS = [
+    ("q_ib", "q_ib", ("0", "1", "2", "3")),
+    ("omega_b", "omega_b", "xyz"),
+    ("r_eci", "r_eci", "xyz"),
+    ("v_eci", "v_eci", "xyz"),
+    ("B_b", "b_body", "xyz"),
+    ("T_mtq", "torque_ctrl_b", "xyz"),
+    ("m_cmd", "m_cmd", "xyz"),
+    ("T_gg", "torque_gg_b", "xyz"),
+    ("T_aero", "torque_aero_b", "xyz"),
+    ("T_srp", "torque_srp_b", "xyz"),
+    ("T_res", "torque_res_b", "xyz"),
+    ("T_rw", "torque_rw_b", "xyz"),
+    ("s_b", "sun_b", "xyz"),
+]
+
+
+_CACHE = {}
+
+
+def read_states(run):
+    """Columns (name -> numpy array) of every STATE frame in the log, in time order, duplicates
+    (the same time stamp twice) dropped. Adds pointing_error_deg (body +Z to nadir).
+    The last result is kept while the log file is unchanged (run summary, then plots)."""
+    p = log_path(run)
+    st = p.stat()
+    key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
+    if key in _CACHE:
+        return _CACHE[key]
+    _CACHE.clear()
+    _CACHE[key] = _read_states(p)
+    return _CACHE[key]
+
+
+def _read_states(path):
+    rows, times = [], []
+    events = []
+    for m in iter_messages(path, only={"STATE", "EVENT"}):
+        name = type(m).__name__
+        if name == "STATE":
+            times.append(m.time_us)
+            rows.append(m)
+        elif name == "EVENT":
+            events.append(m)
+    cols = {"time_s": np.array(times, dtype=np.float64) * 1e-6}
+    for fld, prefix, axes in STATE_COLUMNS:
+        data = np.array([np.asarray(getattr(m, fld), dtype=np.float64) for m in rows]).reshape(len(rows), -1)
+        for i, ax in enumerate(axes):
+            cols[f"{prefix}_{ax}"] = data[:, i] if len(rows) else np.zeros(0)
+    for fld in ("eclipse", "density", "step_count", "deadline_misses"):
+        cols[fld] = np.array([getattr(m, fld) for m in rows], dtype=np.float64)
+    if len(rows):
+        order = np.argsort(cols["time_s"], kind="stable")
+        keep = np.ones(len(order), dtype=bool)
+        keep[1:] = np.diff(cols["time_s"][order]) > 0
+        idx = order[keep]
+        cols = {k: v[idx] for k, v in cols.items()}
+    cols["pointing_error_deg"] = pointing_error_deg(cols)
+    cols["rate_deg_s"] = np.degrees(np.sqrt(sum(cols[f"omega_b_{a}"] ** 2 for a in "xyz")))
+    return cols, events
+
+
+def z_body_in_eci(q):
+    """Third column of R(q_ib): the body +Z axis (CAPSat's antenna) in ECI."""
+    w, x, y, z = q
+    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), w * w - x * x - y * y + z * z])
+
+
+def pointing_error_deg(cols):
+    """Angle between the body +Z axis and nadir (-r/|r|), degrees; NaN where r is unknown."""
+    q = np.stack([cols[f"q_ib_{i}"] for i in range(4)])
+    r = np.stack([cols[f"r_eci_{a}"] for a in "xyz"])
+    if q.shape[1] == 0:
+        return np.zeros(0)
+    zb = z_body_in_eci(q / np.linalg.norm(q, axis=0))
+    rn = np.linalg.norm(r, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.sum(zb * (-r / rn), axis=0)
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))

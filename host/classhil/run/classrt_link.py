@@ -1,0 +1,74 @@
+"""The flight-computer emulator's link to classrt in lockstep: each event time becomes a STEP.
+
+Between events at most `state_period_s` of simulated time passes per STEP, so the log holds a STATE
+at least that often (each STEP is answered by a STATE). Coil commands go out as one ACTUATOR frame
+(all six coils), stamped with the current simulation time: classrt applies it from that time on.
+"""
+from classhil import protocol as P
+
+from .session import SessionError
+
+COIL_MODE_DIPOLE = int(P.ENUMS["coil_mode"]["dipole"])
+KIND = P.ENUMS["sensor_kind"]
+
+
+class ClassrtLink:
+    def __init__(self, session, scale, state_period_s=1.0, on_step=None):
+        self.s, self.scale, self.period_us = session, scale, int(round(state_period_s * 1e6))
+        self.t_us = 0
+        self.coil = [0.0] * 6
+        self.mask = 0
+        self.on_step = on_step       # called after every STEP (progress display)
+        self.steps = 0
+
+    @property
+    def t(self):
+        return self.t_us * 1e-6
+
+    def advance(self, t_s):
+        target = int(round(t_s * 1e6))
+        while self.t_us < target:
+            nxt = min(target, self.t_us + self.period_us)
+            rep = self.s.step(nxt)
+            self.t_us = int(rep.t_us)
+            self.steps += 1
+            if self.on_step:
+                self.on_step(self)
+            if self.t_us < nxt:
+                raise SessionError(f"classrt stopped at {self.t_us} us instead of {nxt} us")
+
+    def _sensor(self, kind_name):
+        m = self.s.sensors.get(int(KIND[kind_name]))
+        if m is None:
+            raise SessionError(f"no {kind_name} SENSOR frame from classrt by t = {self.t:.3f} s "
+                               f"(is [sensors.{'mag' if kind_name == 'magnetometer' else 'gyro'}] enabled?)")
+        return self.scale.physical(0 if kind_name == "magnetometer" else 1, m.raw)
+
+    def read_mag(self, index):
+        return self._sensor("magnetometer")
+
+    def read_gyro(self, index):
+        return self._sensor("gyroscope")
+
+    def set_coil(self, index, dipole, on):
+        self.coil[index] = float(dipole) if on else 0.0
+        self.mask = (self.mask | (1 << index)) if on else (self.mask & ~(1 << index))
+        self.s.send(P.ACTUATOR(coil_mask=self.mask, coil_mode=COIL_MODE_DIPOLE, coil=list(self.coil),
+                               wheel_mask=0, wheel_mode=0, wheel=[0.0] * 4), time_us=self.t_us)
+
+
+class RealtimeLink(ClassrtLink):
+    """The same flight computer against classrt running in real time: simulation time is classrt's
+    (carried by its STATE stream); advance(t) waits for it instead of asking for it."""
+
+    def advance(self, t_s):
+        target = int(round(t_s * 1e6))
+        while self.t_us < target:
+            raw = self.s.wait_for(["STATE"], 5.0, "real-time telemetry")
+            st = self.s._decode(raw)
+            if st is None:
+                continue
+            self.t_us = int(st.time_us)
+            self.steps += 1
+            if self.on_step:
+                self.on_step(self)

@@ -1,0 +1,137 @@
+"""Reads and checks a run configuration completely before anything is started.
+
+Everything the run needs is derived here: the canonical flat text for classrt (with the lockstep
+keys the emulator needs), the flight-computer emulator's parameters, and the on-board model inputs.
+Each problem raises ConfigError naming the key.
+"""
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from classhil import config
+from classhil.config import ConfigError
+
+from classhil.fsw.emulator import FswParams
+from classhil.fsw.schedule import COIL_AXIS, CycleTiming
+
+DEG = math.pi / 180.0
+
+
+@dataclass
+class RunConfig:
+    path: Path
+    text: str                 # the TOML as given
+    doc: dict
+    values: dict              # checked values of every section
+    flat: str                 # canonical flat text for classrt / Simulation
+    duration_s: float
+    dt_s: float
+    fsw_kind: str
+    fsw: FswParams | None
+    mag_lsb_t: float
+    gyro_lsb_rad_s: float
+    tle: tuple
+    start_jd: tuple
+
+    def describe(self):
+        fc = {"emulator": f"flight-computer emulator, mode {self.fsw.mode}" if self.fsw else "",
+              "external": "external flight computer", "none": "no flight computer"}[self.fsw_kind]
+        return f"{self.duration_s:g} s at dt {self.dt_s:g} s, {fc}"
+
+
+def _flat_value(flat, key):
+    for line in flat.splitlines():
+        k, _, v = line.partition(" = ")
+        if k == key:
+            return tomllib.loads(f"x = {v}")["x"]
+    return None
+
+
+def load_run_config(path, duration_s=None):
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(str(p), "no such file")
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(str(p), f"cannot read: {e}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(str(p), f"not valid TOML: {e}") from None
+    ctx = config.validate(doc, base_dir=p.parent)
+    flat_pairs = config.emit_flat(ctx)
+    flat = config.format_flat(flat_pairs)
+    v = ctx.values
+    dur = _flat_value(flat, "sim.duration_s") or 0.0
+    if duration_s is not None:
+        dur = float(duration_s)
+        flat = "\n".join(ln for ln in flat.splitlines() if not ln.startswith("sim.duration_s = ")) + \
+            f"\nsim.duration_s = {dur!r}\n"
+    if not dur > 0:
+        raise ConfigError("sim.duration_s", "the run needs a duration > 0 (sim.duration_s, sim.duration_min or --duration)")
+    dt = _flat_value(flat, "sim.dt_s")
+    tle = (_flat_value(flat, "orbit.tle_line1"), _flat_value(flat, "orbit.tle_line2"))
+    start = _flat_value(flat, "sim.start_jd")
+    if start is None:
+        from classhil.core import Tle
+        t = Tle(*tle, opsmode=_flat_value(flat, "orbit.opsmode") or "a")
+        start = (t.epoch_jd1, t.epoch_jd2)
+    f = v["fsw"]
+    fsw = None
+    if f["kind"] == "emulator":
+        fsw = _fsw_params(f, v, flat, dt)
+        if not any(ln.startswith("rt.actuator_timeout_s") for ln in flat.splitlines()):
+            # coils are commanded only when they switch, up to a cycle apart: classrt's safety timeout
+            # (which zeroes actuators of a silent flight computer) must allow for that
+            flat += f"rt.actuator_timeout_s = {f['t_cycle_s'] + 1.0!r}\n"
+    elif f["kind"] == "external":
+        names = [d["name"] for d in v["devices"] if d["role"] == "fc"]
+        if f["port"] not in names:
+            raise ConfigError("fsw.port", f"got {f['port']!r}: name a [[devices]] entry with role = \"fc\" "
+                              f"(fc devices: {', '.join(names) or 'none'})")
+    return RunConfig(path=p, text=text, doc=doc, values=v, flat=flat, duration_s=float(dur), dt_s=float(dt),
+                     fsw_kind=f["kind"], fsw=fsw, mag_lsb_t=_flat_value(flat, "sensors.mag_lsb") or 0.0,
+                     gyro_lsb_rad_s=_flat_value(flat, "sensors.gyro_lsb") or 0.0, tle=tle, start_jd=tuple(start))
+
+
+def _fsw_params(f, v, flat, dt):
+    """The emulator's parameters, with the checks only the emulator needs (coils, sensors, timing)."""
+    coils = v["coils"]
+    if len(coils) != 6:
+        raise ConfigError("coils", f"the CAPSat emulator drives six magnetorquers (+X, +Y, +Z, -X, -Y, -Z); "
+                          f"the configuration has {len(coils)} [[coils]]")
+    axes = _flat_value(flat, "coils.axis")
+    axes = [axes[3 * i: 3 * i + 3] for i in range(6)]
+    for k, a in enumerate(axes):
+        if abs(abs(a[COIL_AXIS[k]]) - 1.0) > 1e-9:
+            raise ConfigError(f"coils[{k}].axis", f"coil {k} is switched as the {'XYZ'[COIL_AXIS[k]]} coil of the "
+                              f"cycle (+X, +Y, +Z, -X, -Y, -Z): its axis must be +{'xyz'[COIL_AXIS[k]]} or "
+                              f"-{'xyz'[COIL_AXIS[k]]}")
+    for name in ("mag", "gyro"):
+        if not v["sensors"].get(name, {}).get("enabled", False):
+            raise ConfigError(f"sensors.{name}.enabled", "the flight-computer emulator reads the software "
+                              f"{name} sensor: set enabled = true")
+    timing = CycleTiming(n_mag=f["n_mag"], t_mag_s=f["t_mag_s"], n_gyro=f["n_gyro"], t_gyro_s=f["t_gyro_s"],
+                         t_coil_s=f["t_coil_s"], t_hold_s=f["t_hold_s"], t_cycle_s=f["t_cycle_s"])
+    try:
+        timing.check()
+    except ValueError as e:
+        key = str(e).split(" ")[0]
+        raise ConfigError(key, str(e).split(" ", 1)[1]) from None
+    for name in ("t_mag_s", "t_gyro_s", "t_coil_s", "t_hold_s", "t_cycle_s"):
+        n = f[name] / dt
+        if abs(n - round(n)) > 1e-6:
+            raise ConfigError(f"fsw.{name}", f"{f[name]} s is not a whole number of sim.dt_s = {dt} s steps "
+                              "(events fall on the simulation's time grid)")
+    if f["rate_off_deg_s"] <= f["rate_on_deg_s"]:
+        raise ConfigError("fsw.rate_off_deg_s", "must be greater than fsw.rate_on_deg_s (hysteresis)")
+    m_max = f["m_coil_max_am2"] or min(c["max_dipole_am2"] for c in coils)
+    return FswParams(mode=f["mode"], k_bdot=f["k_bdot"], kp=f["kp_nm"], kd=f["kd_nms"], m_coil_max=m_max,
+                     rate_on_deg_s=f["rate_on_deg_s"], rate_off_deg_s=f["rate_off_deg_s"],
+                     switch_cycles=f["switch_cycles"], mag_resolution_t=f["mag_resolution_nt"] * 1e-9,
+                     gyro_resolution_rad_s=f["gyro_resolution_dps"] * DEG, bdot_source=f["bdot_source"],
+                     timing=timing, coil_axes=axes, igrf_model=f["igrf_model"],
+                     ekf=dict(sigma_mag=f["ekf_sigma_mag_deg"] * DEG, sigma_gyro=f["ekf_sigma_gyro_dps"] * DEG,
+                              sigma_bias=f["ekf_sigma_bias_dps"] * DEG, init_window_s=f["ekf_init_window_s"]))

@@ -1,0 +1,214 @@
+"""A protocol session with classrt over a byte stream (TCP socket, or ssh's stdio forward).
+
+The host is the controller and, when the flight-computer emulator runs, also the fc link (a second
+HELLO adds the role). Every frame received and sent is handed to `log` as raw bytes (the run
+directory's append-only telemetry log). Frames are split on the 0x00 delimiter first, so a frame is
+decoded only when its content is needed (STATE frames only for the live figures).
+"""
+import socket
+import time
+import zlib
+
+from classhil import protocol as P
+
+ROLE = P.ENUMS["role"]
+CONFIG_STATUS = P.ENUMS["config_status"]
+STEP_STATUS = P.ENUMS["step_status"]
+NACK_REASON = P.ENUMS["nack_reason"]
+EVENT_KIND = P.ENUMS["event_kind"]
+ID = {name: cls.SPEC.id for name, cls in P.MESSAGES.items()}
+
+
+class SessionError(RuntimeError):
+    pass
+
+
+def frame_id(raw):
+    """Message id of a COBS frame without decoding it (ids are never 0, so the first COBS block
+    starts with the id); 0 if it cannot be told."""
+    return raw[1] if len(raw) > 2 and raw[0] >= 2 else 0
+
+
+class SocketStream:
+    def __init__(self, host, port, timeout_s=10.0):
+        try:
+            self.sock = socket.create_connection((host, port), timeout=timeout_s)
+        except OSError as e:
+            raise SessionError(f"cannot connect to classrt at {host}:{port}: {e.strerror or e}") from e
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+    def send(self, data):
+        self.sock.sendall(data)
+
+    def recv(self, timeout_s):
+        self.sock.settimeout(timeout_s)
+        try:
+            data = self.sock.recv(1 << 16)
+        except socket.timeout:
+            return None
+        if not data:
+            raise SessionError("classrt closed the connection")
+        return data
+
+    def close(self):
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+
+class Session:
+    def __init__(self, stream, log=None, name="classhil"):
+        self.stream, self.log, self.name = stream, log, name
+        self._buf = bytearray()
+        self._frames = []
+        self._dec = P.FrameDecoder()
+        self._seq = 0
+        self.events = []            # EVENT messages received
+        self.last_state_raw = None  # newest STATE frame (raw), decoded on demand
+        self.sensors = {}           # kind -> newest SENSOR message
+        self.peer = None            # classrt's HELLO
+        self.bad_frames = 0
+        self.rx_ok = 0
+        self._t_boot = time.monotonic()
+        self._t_sent = 0.0
+
+    # --- sending ------------------------------------------------------------------------------
+    def send(self, msg, time_us=0):
+        self._seq = (self._seq + 1) & 0xFFFF
+        msg.seq, msg.time_us = self._seq, int(time_us)
+        raw = P.encode_frame(msg)
+        if self.log:
+            self.log(raw)
+        self.stream.send(raw)
+        self._t_sent = time.monotonic()
+
+    def heartbeat_if_due(self):
+        """classrt supervises the links that drive the run (lost after 3 s of silence): one HEARTBEAT
+        a second while nothing else is sent (real time between coil commands, a slow host)."""
+        if time.monotonic() - self._t_sent >= 1.0 and self.peer is not None:
+            self.send(P.HEARTBEAT(state=int(P.ENUMS["run_state"]["running"]),
+                                  uptime_ms=int((time.monotonic() - self._t_boot) * 1000) & 0xFFFFFFFF,
+                                  rx_ok=self.rx_ok & 0xFFFFFFFF, rx_rejected=self.bad_frames & 0xFFFFFFFF))
+
+    # --- receiving ----------------------------------------------------------------------------
+    def _pump(self, timeout_s):
+        data = self.stream.recv(timeout_s)
+        if data is None:
+            return False
+        self._buf += data
+        while True:
+            i = self._buf.find(0)
+            if i < 0:
+                break
+            raw = bytes(self._buf[: i + 1])
+            del self._buf[: i + 1]
+            if len(raw) > 1:
+                self._frames.append(raw)
+        return True
+
+    def _next(self, deadline):
+        while not self._frames:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            self.heartbeat_if_due()
+            self._pump(min(left, 0.5))
+        raw = self._frames.pop(0)
+        self.rx_ok += 1
+        if self.log:
+            self.log(raw)
+        return raw
+
+    def _decode(self, raw):
+        msgs = self._dec.feed(raw)
+        if not msgs:
+            self.bad_frames += 1
+            return None
+        return msgs[0]
+
+    def wait_for(self, names, timeout_s, what):
+        """Process frames until one of `names` arrives; return it (a STATE comes back raw). NACKs raise."""
+        deadline = time.monotonic() + timeout_s
+        want = {ID[n] for n in names}
+        while True:
+            raw = self._next(deadline)
+            if raw is None:
+                raise SessionError(f"classrt did not answer {what} within {timeout_s:g} s")
+            fid = frame_id(raw)
+            if fid == ID["STATE"]:
+                self.last_state_raw = raw
+                if fid in want:
+                    return raw          # kept raw: decoded only when the figures need it
+                continue
+            if fid in want or fid in (ID["NACK"], ID["EVENT"], ID["SENSOR"], ID["HELLO"]):
+                m = self._decode(raw)
+                if m is None:
+                    continue
+                name = type(m).__name__
+                if name in names:
+                    return m
+                if name == "NACK":
+                    raise SessionError(f"classrt refused {what}: {NACK_REASON(m.reason).name} (code {m.code})")
+                if name == "EVENT":
+                    self.events.append(m)
+                elif name == "SENSOR":
+                    self.sensors[m.kind] = m
+
+    # --- the session --------------------------------------------------------------------------
+    def hello(self, roles=("controller",), timeout_s=5.0):
+        for r in roles:
+            self.send(P.HELLO(protocol_version=P.PROTOCOL_VERSION, role=int(ROLE[r]), node_name=self.name[:16],
+                              spec_digest=P.SPEC_DIGEST))
+            if self.peer is None:
+                self.peer = self.wait_for(["HELLO"], timeout_s, "HELLO")
+                if self.peer.spec_digest != P.SPEC_DIGEST:
+                    raise SessionError(f"classrt was built from another protocol spec (digest "
+                                       f"{self.peer.spec_digest:08x}, ours {P.SPEC_DIGEST:08x}): rebuild it")
+
+    def upload_config(self, text, timeout_s=5.0):
+        data = text.encode()
+        off = 0
+        while True:
+            chunk = data[off: off + 200]
+            self.send(P.CONFIG_CHUNK(offset=off, total_length=len(data), length=len(chunk),
+                                     data=list(chunk) + [0] * (200 - len(chunk))))
+            ack = self.wait_for(["CONFIG_ACK"], timeout_s, "CONFIG_CHUNK")
+            st = CONFIG_STATUS(ack.status)
+            if st.name == "complete":
+                if ack.config_crc32 != zlib.crc32(data):
+                    raise SessionError("classrt's copy of the configuration has a different CRC-32")
+                return
+            if st.name != "more":
+                why = "; ".join(e.detail for e in self.events if EVENT_KIND(e.kind).name == "config_error")
+                raise SessionError(f"classrt rejected the configuration ({st.name}){': ' + why if why else ''}")
+            off = ack.next_offset
+            if off >= len(data):
+                raise SessionError("classrt acknowledged the whole text but not as complete")
+
+    def start(self, lockstep=True, rate=1.0):
+        mode = P.ENUMS["run_mode"]["lockstep" if lockstep else "realtime"]
+        self.send(P.START(mode=int(mode), rate=float(rate)))
+
+    def step(self, t_us, timeout_s=30.0):
+        """Lockstep: advance to t_us; returns STEP_REPLY (STATE follows and is kept raw)."""
+        self.send(P.STEP(t_us=int(t_us)), time_us=t_us)
+        rep = self.wait_for(["STEP_REPLY"], timeout_s, f"STEP to {t_us} us")
+        if rep.status != int(STEP_STATUS["ok"]):
+            raise SessionError(f"STEP to {t_us / 1e6:.3f} s: {STEP_STATUS(rep.status).name}")
+        # the STATE of this step follows the reply
+        self.wait_for(["STATE"], timeout_s, "STATE after STEP")
+        return rep
+
+    def state(self):
+        return None if self.last_state_raw is None else self._decode(self.last_state_raw)
+
+    def stop(self):
+        try:
+            self.send(P.STOP(reason=0))
+        except OSError:
+            pass
+
+    def close(self):
+        self.stream.close()
+

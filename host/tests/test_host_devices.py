@@ -1,0 +1,120 @@
+"""`classhil devices` against pseudo-terminals playing devices: a classhil sensor emulator, one built
+from another spec, one that answers garbage, a silent one, and a port that does not exist."""
+import os
+import threading
+
+import pytest
+
+from classhil import protocol as P
+from classhil.cli import main
+from classhil.devices import probe
+from classhil.paths import EXAMPLES_DIR
+
+
+class FakeDevice:
+    def __init__(self, behaviour):
+        self.master, slave = os.openpty()
+        self.path = os.ttyname(slave)
+        self._slave = slave
+        self.behaviour = behaviour
+        self._stop = False
+        self.t = threading.Thread(target=self._run, daemon=True)
+        self.t.start()
+
+    def _run(self):
+        dec = P.FrameDecoder()
+        while not self._stop:
+            try:
+                data = os.read(self.master, 256)
+            except OSError:
+                return
+            for m in dec.feed(data):
+                if type(m).__name__ != "HELLO":
+                    continue
+                if self.behaviour == "ok":
+                    os.write(self.master, P.encode_frame(P.HELLO(protocol_version=P.PROTOCOL_VERSION, role=3,
+                                                                 node_name="arduino_mag", spec_digest=P.SPEC_DIGEST)))
+                elif self.behaviour == "other_spec":
+                    os.write(self.master, P.encode_frame(P.HELLO(protocol_version=P.PROTOCOL_VERSION, role=4,
+                                                                 node_name="helmholtz", spec_digest=0x12345678)))
+            if self.behaviour == "garbage" and data:
+                os.write(self.master, b"Hello from a GPS\r\n$GPGGA,,,,\r\n")
+
+    def close(self):
+        self._stop = True
+        os.close(self._slave)
+        os.close(self.master)
+
+
+@pytest.fixture
+def device(request):
+    d = FakeDevice(request.param)
+    yield d
+    d.close()
+
+
+@pytest.mark.parametrize("device", ["ok"], indirect=True)
+def test_classhil_device_answers(device, capsys):
+    r = probe(device.path, timeout_s=2.0)
+    assert r["ok"] and r["role"] == "sensor_emulator" and r["name"] == "arduino_mag"
+    assert main(["devices", "--port", device.path, "--timeout", "2"]) == 0
+    assert "sensor_emulator 'arduino_mag'" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("device", ["other_spec"], indirect=True)
+def test_device_of_another_spec(device):
+    r = probe(device.path, timeout_s=2.0)
+    assert not r["ok"] and "another protocol spec" in r["answer"] and "helmholtz" in r["answer"]
+
+
+@pytest.mark.parametrize("device", ["garbage"], indirect=True)
+def test_device_answering_wrongly(device, capsys):
+    assert main(["devices", "--port", device.path, "--timeout", "1"]) == 1
+    out = capsys.readouterr().out
+    assert device.path in out and "not with a classhil HELLO" in out and "baud" in out
+
+
+@pytest.mark.parametrize("device", ["silent"], indirect=True)
+def test_silent_device(device):
+    r = probe(device.path, timeout_s=0.6)
+    assert not r["ok"] and r["answer"] == "no answer within 0.6 s"
+
+
+def test_missing_port(capsys):
+    assert main(["devices", "--port", "/dev/ttyclasshil-none", "--timeout", "0.2"]) == 1
+    out = capsys.readouterr().out
+    assert "/dev/ttyclasshil-none" in out and "cannot open" in out and "No such file" in out
+
+
+BASE = (EXAMPLES_DIR / "capsat_detumble.toml").read_text()
+
+
+def _external(tmp_path, port, role="fc"):
+    text = BASE.replace('kind = "emulator"', 'kind = "external"\nport = "obc"')
+    text += f'\n[[devices]]\nname = "obc"\nport = "{port}"\nrole = "{role}"\n'
+    p = tmp_path / "ext.toml"
+    p.write_text(text)
+    return p
+
+
+def test_run_with_a_missing_port_starts_nothing(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(_external(tmp_path, "/dev/ttyclasshil-none")), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "devices[0].port" in err and "/dev/ttyclasshil-none" in err and not out.exists()
+
+
+@pytest.mark.parametrize("device", ["garbage"], indirect=True)
+def test_run_with_a_device_answering_wrongly_starts_nothing(device, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(_external(tmp_path, device.path)), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "devices[0].port" in err and "not with a classhil HELLO" in err and not out.exists()
+
+
+@pytest.mark.parametrize("device", ["ok"], indirect=True)
+def test_run_with_a_device_of_the_wrong_role_starts_nothing(device, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(_external(tmp_path, device.path, role="fc")), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "answers as sensor_emulator 'arduino_mag'" in err and "role is fc" in err and not out.exists()

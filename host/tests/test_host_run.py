@@ -1,0 +1,153 @@
+"""The run directory survives crashes: the log reads after kill -9 up to the last complete frame,
+Ctrl-C stops classrt and keeps everything, and no classrt process is left behind."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from classhil import protocol as P
+from classhil.log.reader import read_states
+from classhil.paths import EXAMPLES_DIR, REPO_ROOT
+from classhil.run.rundir import AppendLog
+
+
+def processes_with(marker):
+    """PIDs whose command line mentions marker (a unique temporary path)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if marker in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                    out.append(int(d.name))
+            except OSError:
+                pass
+    return [p for p in out if p != os.getpid()]
+
+
+def _state(t_us, q=(1.0, 0, 0, 0), w=0.01):
+    return P.STATE(q_ib=list(q), omega_b=[w, 0, 0], r_eci=[6.8e6, 0, 0], v_eci=[0, 7.6e3, 0],
+                   seq=t_us & 0xFFFF, time_us=t_us)
+
+
+def test_cut_and_damaged_log_reads_to_the_last_complete_frame(tmp_path):
+    log = AppendLog(tmp_path / "telemetry.chp")
+    h = np.sqrt(0.5)
+    # odd seconds: body +Z along ECI +Z (90 deg from nadir, which is -X here); even: turned -90 deg about y,
+    # so +Z points along -X, at nadir
+    frames = [P.encode_frame(_state(k * 1_000_000, (1.0, 0, 0, 0) if k % 2 else (h, 0, -h, 0))) for k in range(1, 11)]
+    for i, f in enumerate(frames):
+        log.write(f)
+        if i == 4:
+            log.write(b"\x13\x37garbage\x00")          # a damaged stretch: skipped, decoding resynchronises
+    log.write(frames[0][:40])                          # kill -9 in the middle of a frame
+    log.close()
+    cols, _ = read_states(tmp_path)
+    assert np.allclose(cols["time_s"], np.arange(1, 11))
+    assert np.allclose(cols["pointing_error_deg"], [90.0 if k % 2 else 0.0 for k in range(1, 11)], atol=1e-6)
+    assert np.allclose(cols["rate_deg_s"], np.degrees(0.01), rtol=1e-6)
+
+
+def _start_run(out, extra=()):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "classhil.cli", "run", str(EXAMPLES_DIR / "capsat_detumble.toml"),
+                             "--lockstep", "--out", str(out), "-q", "--no-plots", *extra], cwd=REPO_ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def _wait_log(out, nbytes, proc, timeout_s=60):
+    end = time.monotonic() + timeout_s
+    log = out / "telemetry.chp"
+    while time.monotonic() < end:
+        if log.exists() and log.stat().st_size > nbytes:
+            return
+        assert proc.poll() is None, proc.stdout.read().decode()
+        time.sleep(0.05)
+    raise AssertionError("the run did not start logging")
+
+
+def _gone(marker, timeout_s=5.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if not processes_with(marker):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_kill_9_leaves_a_readable_log_and_no_classrt(tmp_path):
+    out = tmp_path / "killed_run"
+    proc = _start_run(out)
+    _wait_log(out, 300_000, proc)
+    assert processes_with(str(out / "classrt.chp")), "classrt is not running"
+    assert processes_with(str(out / "fsw.chp")), "the emulator process is not running"
+    proc.kill()
+    proc.wait(10)
+    assert _gone(str(out / "classrt.chp")), "classrt outlived the host killed by SIGKILL"
+    assert _gone(str(out / "fsw.chp")), "the emulator process outlived the host killed by SIGKILL"
+    cols, _ = read_states(out)
+    n = len(cols["time_s"])
+    assert n > 100 and np.all(np.diff(cols["time_s"]) > 0)
+    assert cols["rate_deg_s"][0] == pytest.approx(9.6, abs=0.05)
+    assert (out / "config.toml").exists() and (out / "versions.json").exists() and (out / "fsw.csv").exists()
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_everything(tmp_path):
+    out = tmp_path / "interrupted_run"
+    proc = _start_run(out)
+    _wait_log(out, 300_000, proc)
+    proc.send_signal(signal.SIGINT)
+    text = proc.communicate(timeout=60)[0].decode()
+    assert proc.returncode == 130, text
+    assert "interrupted" in text
+    assert _gone(str(out / "classrt.chp")) and _gone(str(out / "fsw.chp"))
+    s = json.loads((out / "summary.json").read_text())
+    assert s["interrupted"] is True and s["states"] > 100 and s["classrt_exit"] is not None
+    assert s["fsw_exit"] == 130 and s["fsw_interrupted"] is True and s["fsw_cycles"] > 10
+    cols, _ = read_states(out)
+    assert len(cols["time_s"]) == s["states"]
+
+
+def test_inprocess_loop_matches_classrt_lockstep(tmp_path):
+    """The emulator's two transports (TCP to classrt in lockstep, in-process Simulation) drive the same
+    C physics and sensor models with the same commands at the same times: the runs must agree."""
+    from classhil.run.runner import run
+    a = run(EXAMPLES_DIR / "capsat_detumble.toml", out=tmp_path / "tcp", duration_s=210.0, quiet=True, plots=False)
+    b = run(EXAMPLES_DIR / "capsat_detumble.toml", out=tmp_path / "inproc", duration_s=210.0, quiet=True,
+            plots=False, target="inprocess")
+    ca, _ = read_states(tmp_path / "tcp")
+    cb, _ = read_states(tmp_path / "inproc")
+    common, ia, ib = np.intersect1d(np.round(ca["time_s"], 6), np.round(cb["time_s"], 6), return_indices=True)
+    assert len(common) >= 210 and common[-1] == pytest.approx(210.0)
+    for k in ("omega_b_x", "omega_b_y", "omega_b_z", "m_cmd_x", "m_cmd_y", "m_cmd_z"):
+        # STATE carries omega_b and m_cmd as f32
+        assert np.allclose(ca[k][ia], cb[k][ib], rtol=1e-5, atol=1e-9), k
+    # ACTUATOR carries the coil dipoles as f32, the in-process loop passes doubles: 1e-7 relative
+    for k in ("q_ib_0", "q_ib_1", "q_ib_2", "q_ib_3"):
+        assert np.allclose(ca[k][ia], cb[k][ib], rtol=0, atol=1e-6), k
+    assert np.allclose(ca["r_eci_x"][ia], cb["r_eci_x"][ib], rtol=0, atol=1e-6)
+    assert a["steps"] == b["steps"] == 4200
+
+
+def test_emulator_against_classrt_in_real_time(tmp_path):
+    """--realtime: classrt paces the simulation by the wall clock (SCHED_DEADLINE/FIFO when allowed) and the
+    emulator follows its STATE stream; the coils still switch only inside the actuation window."""
+    from classhil.run.runner import run
+    t0 = time.monotonic()
+    s = run(EXAMPLES_DIR / "capsat_detumble.toml", out=tmp_path / "rt", lockstep=False, duration_s=8.0, quiet=True,
+            plots=False)
+    wall = time.monotonic() - t0
+    assert 7.5 < wall < 20.0 and s["real_time_factor"] == pytest.approx(1.0, abs=0.1)
+    cols, _ = read_states(tmp_path / "rt")
+    t = cols["time_s"]
+    m = np.abs(np.stack([cols[f"m_cmd_{a}"] for a in "xyz"])).sum(axis=0)
+    assert s["steps"] == 160 and len(t) >= 150           # a STATE every 50 ms step
+    on = t[m > 0]
+    assert len(on) > 10 and on.min() >= 2.4 - 1e-9 and on.max() <= 4.9 + 0.1 + 1e-9
+    assert np.all(m[t < 2.4 - 1e-9] == 0)
+    print(f"real time: {s['steps']} steps, {s['deadline_misses']} deadline misses, coils on {on.min():.2f}-{on.max():.2f} s")
