@@ -1,14 +1,18 @@
 """classrt real-time bench (make bench-rt, part of make bench).
 
 1. Wake-up latency of classrt's 5 ms attitude loop against Debian's cyclictest (rt-tests) measured in
-   the same run, at the same policy (SCHED_FIFO), priority (80) and period (5 ms), interleaved in rounds
-   so both see the same machine load; both histograms read with the same percentile rule.
+   the same run, at the same policy (SCHED_FIFO), priority (80) and period (5 ms), on the same CPU
+   (classrt pins its real-time thread to the last CPU, rt.cpu auto; cyclictest gets -a on that CPU),
+   interleaved in rounds so both see the same machine load; both histograms read with the same
+   percentile rule.
    Target: classrt p99 within 1.2x of cyclictest's.
 2. Step compute time p99 as a fraction of the 5 ms period.
 3. Round trip of one lockstep STEP -> STEP_REPLY + STATE over loopback TCP, from a minimal client
    (pre-encoded STEP frames, counting frame delimiters), against 42's text socket (51 us per exchange,
    as published for 42's lockstep "EXTERNAL" interface).
-Environment: BENCH_RT_SECONDS (per round, default 5), BENCH_RT_ROUNDS (default 4).
+Environment: BENCH_RT_SECONDS (per round, default 2), BENCH_RT_ROUNDS (default 10). Short rounds, the
+order swapped every round, so a change of load on this shared machine falls on both programs alike
+(4 x 5 s rounds gave p99 ratios from 0.9 to 1.9 from one run to the next here).
 """
 import json
 import os
@@ -23,14 +27,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "rt_core" / "tests"))
-from classrt_util import NATIVE, build, config_text  # noqa: E402
+from classrt_util import NATIVE, build, config_text, rt_cpu  # noqa: E402
 
 from classhil.protocol import HELLO, PROTOCOL_VERSION, SPEC_DIGEST, STEP, STOP, encode_frame  # noqa: E402
 
 PERIOD_US = 5000
 PRIO = 80
-SECONDS = float(os.environ.get("BENCH_RT_SECONDS", "5"))
-ROUNDS = int(os.environ.get("BENCH_RT_ROUNDS", "4"))
+SECONDS = float(os.environ.get("BENCH_RT_SECONDS", "2"))
+ROUNDS = int(os.environ.get("BENCH_RT_ROUNDS", "10"))
 REF_42_RTT_US = 51.0
 
 
@@ -64,8 +68,10 @@ def run_classrt(tmp, policy, runtime_us=1000):
 
 def run_cyclictest():
     loops = int(SECONDS * 1e6 / PERIOD_US)
+    pin = ["-a", str(rt_cpu())] if rt_cpu() is not None else []
     out = subprocess.run(["cyclictest", "-q", "-m", "-p", str(PRIO), "-i", str(PERIOD_US), "-l", str(loops),
-                          "-h", "2000"], capture_output=True, text=True, check=True, timeout=SECONDS + 30).stdout
+                          "-h", "2000"] + pin, capture_output=True, text=True, check=True,
+                         timeout=SECONDS + 30).stdout
     hist = {}
     for line in out.splitlines():
         m = re.match(r"^(\d{6}) (\d+)", line)
@@ -126,13 +132,16 @@ def main():
     pol = None
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(ROUNDS):
+            if r % 2:
+                merge(wake_ct, run_cyclictest())
             st, w, c = run_classrt(tmp, "fifo")
             merge(wake_c, w)
             merge(comp, c)
             misses += st["deadline_misses"]
             max_c = max(max_c, st["wake_latency_us"]["max"])
             pol = st["sched_policy"]
-            merge(wake_ct, run_cyclictest())
+            if not r % 2:
+                merge(wake_ct, run_cyclictest())
         st_dl, w_dl, _ = run_classrt(tmp, "deadline", runtime_us=3000)
         cd_avg, cd_max = run_cyclicdeadline(tmp)
     p99_c, p99_ct = percentile(wake_c, 99), percentile(wake_ct, 99)

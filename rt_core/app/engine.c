@@ -145,19 +145,44 @@ static void zero_actuators(crt_engine_t *e)
         chl_sim_set_wheel(&e->sim, i, 0.0);
 }
 
+static void refuse_actuator(crt_engine_t *e, const char *why)
+{
+    e->commands_refused++;
+    crt_engine_emit_event(e, CHP_EVENT_KIND_PROTOCOL_ERROR, CHP_ACTUATOR_ID, NAN, why);
+}
+
+/* Coil command in A m^2: a dipole as is, a current through the coil's A m^2 per A (N turns x area). */
+static int coil_dipoles(const crt_engine_t *e, const chp_actuator_t *a, double m[6])
+{
+    for (int i = 0; i < 6; i++) {
+        m[i] = a->coil[i];
+        if (a->coil_mode == CHP_COIL_MODE_CURRENT && i < e->sim.cfg.n_coils && ((a->coil_mask >> i) & 1)) {
+            if (!(e->coil_am2_per_a[i] > 0))
+                return -1;
+            m[i] = a->coil[i] * e->coil_am2_per_a[i];
+        }
+    }
+    return 0;
+}
+
 static void apply_actuator(crt_engine_t *e, const uint8_t *payload)
 {
     chp_actuator_t a;
+    double m[6];
     chp_actuator_unpack(&a, payload);
-    if (a.coil_mode != CHP_COIL_MODE_DIPOLE || a.wheel_mode == CHP_WHEEL_MODE_SPEED) {
-        /* no coil turns/area or wheel speed loop in the model: refuse rather than guess */
-        e->commands_refused++;
-        crt_engine_emit_event(e, CHP_EVENT_KIND_PROTOCOL_ERROR, CHP_ACTUATOR_ID, NAN,
-                              "ACTUATOR: only dipole coils, torque wheels");
+    const char *why = NULL;
+    if (a.coil_mode != CHP_COIL_MODE_DIPOLE && a.coil_mode != CHP_COIL_MODE_CURRENT)
+        why = "ACTUATOR: unknown coil_mode";
+    else if (coil_dipoles(e, &a, m) != 0)
+        why = "current mode needs rt.coil_am2_per_a";
+    else if (a.wheel_mode == CHP_WHEEL_MODE_SPEED) /* the wheel model has no speed controller: do not guess one */
+        why = "ACTUATOR: wheel speed mode unsupported";
+    if (why) {
+        refuse_actuator(e, why);
         return;
     }
     for (int i = 0; i < e->sim.cfg.n_coils && i < 6; i++)
-        chl_sim_set_coil(&e->sim, i, a.coil[i], (a.coil_mask >> i) & 1);
+        chl_sim_set_coil(&e->sim, i, m[i], (a.coil_mask >> i) & 1);
     for (int i = 0; i < e->sim.cfg.n_wheels && i < 4; i++)
         if ((a.wheel_mask >> i) & 1)
             chl_sim_set_wheel(&e->sim, i, a.wheel_mode == CHP_WHEEL_MODE_TORQUE ? a.wheel[i] : 0.0);

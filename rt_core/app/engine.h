@@ -32,6 +32,9 @@ typedef struct {
     uint32_t deadline_misses, last_compute_us, last_wake_latency_us;
     uint64_t commands_applied, commands_refused, actuator_timeouts;
     int sim_error_reported;
+    /* ACTUATOR coil_mode=current: dipole = current * coil_am2_per_a[i] (N turns x area, rt.coil_am2_per_a);
+     * 0 for a coil = current mode refused for it. Set after crt_engine_init. */
+    double coil_am2_per_a[6];
 } crt_engine_t;
 
 /* Initialises the physics from a parsed configuration. 0 or -1 with err. */

@@ -29,6 +29,7 @@ static int ensure_started(crt_app_t *a)
         crt_app_info(a, "cannot start: %s", err);
         return -1;
     }
+    memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
     a->started = 1;
     a->io.run_state = CHP_RUN_STATE_RUNNING;
     return 0;

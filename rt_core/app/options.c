@@ -23,6 +23,7 @@ void crt_opts_default(crt_opts_t *o)
     o->max_catchup = 200;
     o->actuator_timeout_s = 0.5;
     o->link_timeout_s = 3.0;
+    o->cpu = -2;
     snprintf(o->address, sizeof o->address, "127.0.0.1");
     o->port = 5760;
 }
@@ -166,14 +167,53 @@ int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv)
 
 typedef struct {
     int is_str;
+    int n_arr;         /* > 0: an array of numbers [a, b, ...] in arr (num = arr[0]) */
     double num;
+    double arr[6];
     char str[128];
 } val_t;
 
+static const char *parse_array(const char *s, const char *end, val_t *v)
+{
+    const char *close = memchr(s, ']', (size_t)(end - s));
+    if (!close)
+        return "unterminated array";
+    v->is_str = 0;
+    v->n_arr = 0;
+    for (const char *p = s + 1; p < close;) {
+        char *e;
+        char tmp[64];
+        size_t n = 0;
+        while (p < close && (*p == ' ' || *p == '\t'))
+            p++;
+        while (p + n < close && p[n] != ',' && n + 1 < sizeof tmp)
+            n++;
+        memcpy(tmp, p, n);
+        tmp[n] = 0;
+        errno = 0;
+        double x = strtod(tmp, &e);
+        while (*e == ' ' || *e == '\t')
+            e++;
+        if (e == tmp || *e || errno)
+            return "expected an array of numbers";
+        if (v->n_arr >= 6)
+            return "array too long (at most 6)";
+        v->arr[v->n_arr++] = x;
+        p += n + (p + n < close);
+    }
+    if (v->n_arr == 0)
+        return "empty array";
+    v->num = v->arr[0];
+    return NULL;
+}
+
 static const char *parse_val(const char *s, const char *end, val_t *v)
 {
+    v->n_arr = 0;
     while (s < end && (*s == ' ' || *s == '\t'))
         s++;
+    if (s < end && *s == '[')
+        return parse_array(s, end, v);
     if (s < end && *s == '"') {
         const char *q = memchr(s + 1, '"', (size_t)(end - s - 1));
         if (!q)
@@ -228,7 +268,7 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
 {
 #define NUM(k, lo, hi, dst)                                                  \
     if (!strcmp(key, k)) {                                                   \
-        if (v->is_str)                                                       \
+        if (v->is_str || v->n_arr)                                           \
             return "expected a number";                                      \
         if (!(v->num >= (lo) && v->num <= (hi)))                             \
             return "out of range (" #lo " .. " #hi ")";                      \
@@ -257,6 +297,18 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
     NUM("rt.max_catchup", 1, 100000, o->max_catchup)
     NUM("rt.actuator_timeout_s", 0, 3600, o->actuator_timeout_s)
     NUM("rt.link_timeout_s", 0, 3600, o->link_timeout_s)
+    NUM("rt.cpu", -2, 1023, o->cpu)
+    if (!strcmp(key, "rt.coil_am2_per_a")) { /* one number for every coil, or one per coil */
+        if (v->is_str)
+            return "expected a number or an array of numbers (A m^2 per A)";
+        for (int i = 0; i < 6; i++) {
+            double k = v->n_arr ? (i < v->n_arr ? v->arr[i] : 0.0) : v->num;
+            if (!(k >= 0 && k <= 1e6))
+                return "out of range (0 .. 1e6 A m^2 per A)";
+            o->coil_am2_per_a[i] = k;
+        }
+        return NULL;
+    }
     STR("tcp.address", o->address)
     NUM("tcp.port", 0, 65535, o->port)
     STR("tcp.token", o->token)

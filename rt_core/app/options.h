@@ -5,6 +5,10 @@
  *   rt.runtime_us = 1000   rt.deadline_us = 0 (= the period)   (the period is sim.dt_s)
  *   rt.telemetry_every = 1 (STATE every N steps)   rt.truth_every = 1   rt.max_catchup = 200
  *   rt.actuator_timeout_s = 0.5   rt.link_timeout_s = 3
+ *   rt.cpu = -2 (-2: the last CPU when there are two or more, -1: no pinning, N: CPU N) for the real-time
+ *   thread under SCHED_FIFO/OTHER (SCHED_DEADLINE needs the whole root domain); the I/O thread gets the rest
+ *   rt.coil_am2_per_a = 0.5 or [kx, ky, kz, ...] (A m^2 per A, N turns x area, per coil): enables
+ *   ACTUATOR coil_mode = current (0 for a coil: current mode refused for it)
  *   tcp.address = "127.0.0.1"   tcp.port = 5760   tcp.token = ""   (CLASSHIL_TOKEN overrides tcp.token)
  *   links.<name>.device = "/dev/ttyUSB0"   links.<name>.baud = 1000000
  *   links.<name>.role = "sensor_emulator"|"helmholtz"|"fc"
@@ -42,6 +46,8 @@ typedef struct {
     uint64_t runtime_us, deadline_us;
     uint32_t telemetry_every, truth_every, max_catchup;
     double actuator_timeout_s, link_timeout_s;
+    int cpu;
+    double coil_am2_per_a[6];
     char address[64];
     int port;
     char token[64];

@@ -106,7 +106,7 @@ static void *rt_thread(void *arg)
     if (deadline > period)
         deadline = period;
     crt_sched_req_t req = {a->o->policy, a->o->runtime_us * 1000, (uint64_t)deadline, (uint64_t)period,
-                           a->o->priority};
+                           a->o->priority, crt_sched_pick_cpu(a->o->cpu)};
     crt_sched_apply(&req, &st->sched);
     crt_prefault_stack(RT_STACK_PREFAULT);
     pthread_mutex_lock(&st->mu);
@@ -197,6 +197,7 @@ static int start_rt(crt_app_t *a, pthread_t *th)
         fprintf(stderr, "classrt: cannot start: %s\n", err);
         return -1;
     }
+    memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
     crt_cpu_dma_latency_zero(); /* best effort; kept open until exit */
     int e = crt_lock_memory();
     if (e)
@@ -221,6 +222,12 @@ static int start_rt(crt_app_t *a, pthread_t *th)
     pthread_mutex_unlock(&st.mu);
     /* the one line saying which policy the attitude task got, and why */
     fprintf(stderr, "classrt: %s\n", st.sched.line);
+    /* the I/O thread keeps off the real-time CPU, so its 1 ms poll never competes with a release */
+    int rt_cpu = crt_sched_pick_cpu(a->o->cpu);
+    if (a->o->cpu >= 0 && rt_cpu < 0)
+        fprintf(stderr, "classrt: rt.cpu = %d: no such online CPU, the real-time thread is not pinned\n", a->o->cpu);
+    if (st.sched.got != CRT_POL_DEADLINE && (e = crt_pin_away_from(rt_cpu)) != 0)
+        crt_app_info(a, "I/O thread not moved off CPU %d (%s)", rt_cpu, strerror(e));
     snprintf(a->policy, sizeof a->policy, "%s", st.sched.name);
     a->started = 1;
     a->io.run_state = CHP_RUN_STATE_RUNNING;

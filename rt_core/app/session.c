@@ -105,6 +105,7 @@ static void on_config_chunk(crt_app_t *a, int conn, const chp_frame_t *f, uint64
     }
     a->cfg_text[a->cfg_len] = 0;
     char err[256];
+    crt_opts_t live = *a->o; /* the endpoint this upload arrived on */
     if (crt_app_load_config(a, a->cfg_text, err, sizeof err) != 0) {
         config_ack(a, conn, CHP_CONFIG_STATUS_PARSE_ERROR, 0, t);
         crt_app_info(a, "CONFIG upload rejected: %s", err);
@@ -117,8 +118,17 @@ static void on_config_chunk(crt_app_t *a, int conn, const chp_frame_t *f, uint64
         send_msg_to(&a->io, conn, chp_event_encode(&ev, a->io.seq++, t, out, sizeof out), out);
         return;
     }
+    /* The listening socket is not re-bound: the address and the token are a deployment decision (command
+     * line, --config, systemd unit), and an upload must not open the endpoint it arrived on to the network
+     * or lock out the peer that sent it. The uploaded tcp.* keys are validated, then set back. */
+    if (strcmp(live.address, a->o->address) || live.port != a->o->port || strcmp(live.token, a->o->token))
+        crt_app_info(a, "CONFIG upload: tcp.* keys ignored, the endpoint stays %s:%d (they apply at start-up)",
+                     live.address, a->io.port);
+    memcpy(a->o->address, live.address, sizeof live.address);
+    a->o->port = live.port;
+    memcpy(a->o->token, live.token, sizeof live.token);
     a->io.run_state = CHP_RUN_STATE_CONFIGURED;
-    crt_app_open_serial(a); /* links named by the uploaded configuration (tcp.* keys apply at the next start) */
+    crt_app_open_serial(a); /* links named by the uploaded configuration */
     config_ack(a, conn, CHP_CONFIG_STATUS_COMPLETE, crc32_zlib((const uint8_t *)a->cfg_text, a->cfg_len), t);
     crt_app_info(a, "configuration uploaded (%u bytes)", (unsigned)a->cfg_len);
 }

@@ -77,6 +77,52 @@ static int try_fifo(int prio)
     return pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
 }
 
+int crt_sched_pick_cpu(int want)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    if (want >= 0)
+        return want < n ? want : -1;
+    return (want == -2 && n >= 2) ? (int)(n - 1) : -1;
+}
+
+static int pin_to(int cpu)
+{
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    return pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+}
+
+int crt_pin_away_from(int cpu)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    if (cpu < 0 || n < 2)
+        return 0;
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (long i = 0; i < n && i < CPU_SETSIZE; i++)
+        if (i != cpu)
+            CPU_SET(i, &set);
+    return pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+}
+
+/* Appends ", CPU n" (or why not) to the policy line: pinning is best effort, never a reason to fail. */
+static void pin_note(const crt_sched_req_t *req, crt_sched_result_t *res)
+{
+    size_t n = strlen(res->line);
+    if (req->cpu < 0)
+        return;
+    if (res->got == CRT_POL_DEADLINE) {
+        snprintf(res->line + n, sizeof res->line - n, ", not pinned (SCHED_DEADLINE spans the root domain)");
+        return;
+    }
+    int e = pin_to(req->cpu);
+    if (e == 0)
+        snprintf(res->line + n, sizeof res->line - n, ", pinned to CPU %d", req->cpu);
+    else
+        snprintf(res->line + n, sizeof res->line - n, ", not pinned to CPU %d (%s)", req->cpu, strerror(e));
+}
+
 void crt_sched_apply(const crt_sched_req_t *req, crt_sched_result_t *res)
 {
     char why[160] = "";
@@ -108,6 +154,7 @@ void crt_sched_apply(const crt_sched_req_t *req, crt_sched_result_t *res)
     snprintf(res->line, sizeof res->line, "scheduling: SCHED_OTHER%s%s%s (no real-time guarantee)",
              *why ? " (fallback: " : "", why, *why ? ")" : "");
 done:
+    pin_note(req, res);
     snprintf(res->name, sizeof res->name, "%s", crt_policy_name(res->got));
 }
 

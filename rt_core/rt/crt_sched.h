@@ -16,6 +16,9 @@ typedef struct {
     uint64_t deadline_ns;
     uint64_t period_ns;
     int fifo_priority;     /* 1..99 */
+    int cpu;               /* >= 0: pin to this CPU under SCHED_FIFO/OTHER (cyclictest -a); -1: no pinning.
+                            * SCHED_DEADLINE keeps the whole root domain: the kernel refuses a DL task
+                            * with a narrower affinity (admission control is per root domain). */
 } crt_sched_req_t;
 
 typedef struct {
@@ -36,6 +39,13 @@ int crt_lock_memory(void);
 /* Asks the kernel to keep CPUs out of deep idle states (as cyclictest does): writes 0 to
  * /dev/cpu_dma_latency and keeps the file open for the life of the process. Returns the fd or -1. */
 int crt_cpu_dma_latency_zero(void);
+/* The CPU the real-time thread is pinned to for a request of `want` (rt.cpu): -2 = auto, the last
+ * online CPU when there are two or more, else -1 (none). */
+int crt_sched_pick_cpu(int want);
+/* Pins the calling thread to every online CPU except `cpu` (the I/O thread, away from the real-time
+ * one). Returns 0 or errno; does nothing (returns 0) when cpu < 0 or there is a single CPU. */
+int crt_pin_away_from(int cpu);
+
 /* Touches stack_bytes of the calling thread's stack so it is resident before the loop starts. */
 void crt_prefault_stack(size_t stack_bytes);
 

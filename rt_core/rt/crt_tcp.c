@@ -30,6 +30,11 @@ int crt_tcp_bind_allowed(const char *addr, const char *token, char *err, size_t 
                  "tcp.address = %s is not loopback: set tcp.token in the configuration or CLASSHIL_TOKEN", addr);
         return -1;
     }
+    if (strlen(token) > CRT_TOKEN_MAX) { /* it could never match: HELLO.node_name holds 16 bytes */
+        snprintf(err, errlen, "tcp.token / CLASSHIL_TOKEN: %zu bytes, at most %d (it travels in HELLO.node_name)",
+                 strlen(token), CRT_TOKEN_MAX);
+        return -1;
+    }
     return 0;
 }
 

@@ -6,9 +6,12 @@
 
 #include <stddef.h>
 
+#define CRT_TOKEN_MAX 16 /* bytes: the size of HELLO.node_name, where the token travels */
+
 /* 1 when addr is an IPv4 loopback address (127.0.0.0/8) or "localhost". */
 int crt_tcp_is_loopback(const char *addr);
-/* 0 when listening on addr is allowed with this token, else -1 with err saying why. */
+/* 0 when listening on addr is allowed with this token (non-empty, at most CRT_TOKEN_MAX bytes, for a
+ * non-loopback address), else -1 with err saying why. */
 int crt_tcp_bind_allowed(const char *addr, const char *token, char *err, size_t errlen);
 /* Non-blocking listening socket on addr:port (port 0 picks one); *bound_port gets the port.
  * Returns the fd or -1 with err. */

@@ -146,3 +146,54 @@ def read_log(path):
     dec = FrameDecoder()
     msgs = dec.feed(Path(path).read_bytes())
     return msgs, dec.counters.as_dict()
+
+
+CYCLIC_HIST_US = 100_000  # cyclictest histogram range; a wake-up later than this is an overflow
+
+
+def cyclictest(json_path, seconds=None, loops=None, interval_us=1000, priority=80):
+    """Starts Debian's cyclictest (rt-tests) as the OS's own latency witness: SCHED_FIFO at `priority`
+    (classrt's), absolute-deadline wake-ups every `interval_us`, mlockall, /dev/cpu_dma_latency 0, one
+    thread pinned to each online CPU (thread i on CPU i: a VM stalls its vCPUs one at a time). The
+    per-thread 1 us histograms (kept by the measuring threads themselves, so nothing is lost) go to
+    json_path."""
+    n = os.cpu_count() or 1
+    cmd = ["cyclictest", "-m", "-q", "-p", str(priority), "-i", str(interval_us), "-t", str(n), "-a", f"0-{n - 1}",
+           "-h", str(CYCLIC_HIST_US), f"--json={json_path}"]
+    cmd += ["-D", str(seconds)] if seconds else ["-l", str(loops)]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def cyclictest_stalls(json_path, cpus=None, interval_us=1000, period_us=5000, deadline_us=5000):
+    """Reads cyclictest's JSON for stalls that could cost a loop of `period_us` / `deadline_us` a
+    deadline. cyclictest skips the wake-ups a stall covers, so each stall is one late sample of latency
+    L, and the stall itself lasted between L and L + interval. A stall can only make the loop miss if it
+    lasts nearly a deadline, so it shows as L > deadline - interval - 0.5 ms (the threshold); each such
+    stall can cost the loop at most floor((L + interval) / period) + 1 releases (those whose deadline
+    falls inside it). An overflow (L > 100 ms) counts as 100 ms. `cpus`: the threads (= CPUs) to read,
+    default all, summed. Returns (cycles of the least-sampled thread, stalls, releases they can cost,
+    max latency us)."""
+    import json
+    threshold = deadline_us - interval_us - 500
+    threads = json.loads(Path(json_path).read_text())["thread"]
+    cycles, stalls, cost, worst = [], 0, 0, 0
+    for t in threads.values():
+        if cpus is not None and t["cpu"] not in cpus:
+            continue
+        hist = {int(k): v for k, v in t["histogram"].items()}
+        over = t["cycles"] - sum(hist.values())
+        if over > 0:
+            hist[CYCLIC_HIST_US] = hist.get(CYCLIC_HIST_US, 0) + over
+        cycles.append(t["cycles"])
+        worst = max(worst, t["max"])
+        for us, c in hist.items():
+            if us > threshold:
+                stalls += c
+                cost += c * ((us + interval_us) // period_us + 1)
+    return min(cycles, default=0), stalls, cost, worst
+
+
+def rt_cpu():
+    """The CPU classrt pins its real-time thread to under SCHED_FIFO (rt.cpu auto: the last one)."""
+    n = os.cpu_count() or 1
+    return n - 1 if n >= 2 else None

@@ -1,5 +1,7 @@
 """The Raspberry Pi 4 build (aarch64, ERFA static) under qemu-aarch64: --selftest passes and a short
-lockstep exchange over TCP gives bit-identical states to the native build."""
+lockstep exchange over TCP (20 STEPs of 50 ms) gives the native build's states to rounding: same step
+counts, q_ib within 1e-12 and r_eci within 1e-6 m. Not bit for bit: GCC fuses a*b+c into FMAs on
+aarch64 and the two libms may differ in the last bit."""
 import os
 import subprocess
 import sys

@@ -81,6 +81,9 @@ def upload(c, text):
 
 
 def test_config_upload_then_step(tmp_path):
+    """CONFIG upload in chunks: a bad one is refused naming the key; a good one runs. Uploaded tcp.* keys
+    do not re-bind the endpoint the upload arrived on (classrt says so): a second client still connects
+    to the same loopback port without a token."""
     rt = Classrt(tmp_path, ["--lockstep", "--port", "0"])
     c = Client(rt.port)
     c.recv("HELLO")
@@ -90,10 +93,13 @@ def test_config_upload_then_step(tmp_path):
     ack = upload(c, bad)
     assert ack.status == ENUMS["config_status"].parse_error
     assert "sim.dt_s" in c.recv("EVENT").detail
-    text = config_text()
+    text = config_text(**{"tcp__address": '"0.0.0.0"', "tcp__port": "6001", "tcp__token": '"tok-tok"'})
     ack = upload(c, text)
     assert ack.status == ENUMS["config_status"].complete
     assert ack.config_crc32 == zlib.crc32(text.encode())
+    obs = Client(rt.port, role=1)
+    assert obs.recv("HELLO").node_name == "classrt"
+    assert "tcp.* keys ignored" in rt.stderr()
     c.send(START(mode=ENUMS["run_mode"].lockstep, rate=1.0))
     r, s = step(c, 100000)
     assert r.status == STEP_STATUS.ok and s.step_count == 20
@@ -148,6 +154,46 @@ def test_actuator_timeout_zeroes_coils(tmp_path):
     st = json.loads((tmp_path / "s.json").read_text())
     assert st["actuator_timeouts"] == 1 and st["commands_applied"] == 1
     del ev
+
+
+def test_coil_current_mode_and_refused_modes(tmp_path):
+    """ACTUATOR coil_mode=current: dipole = current x rt.coil_am2_per_a (N turns x area per coil; the
+    sim's coils.max_dipole_am2 still clamps). Without the constant, and for wheel speed mode (the wheel
+    model has no speed controller), the command is refused with an EVENT naming why, and changes nothing."""
+    coils = {"coils__max_dipole_am2": "[0.2, 0.2, 0.2]", "coils__axis": "[1, 0, 0, 0, 1, 0, 0, 0, 1]"}
+    cur = ACTUATOR(coil_mask=0b111, coil_mode=ENUMS["coil_mode"].current, coil=[0.2, -0.4, 1.0, 0, 0, 0],
+                   wheel_mask=0, wheel_mode=0, wheel=[0, 0, 0, 0])
+    rt = Classrt(tmp_path, ["--lockstep"], config_text(**coils, rt__coil_am2_per_a="[0.5, 0.25, 1.0]"))
+    c = Client(rt.port)
+    c.recv("HELLO")
+    c.send(cur)
+    _, s = step(c, 10000)
+    assert [round(x, 6) for x in s.m_cmd] == [0.1, -0.1, 0.2]      # 0.2 A x 0.5, -0.4 x 0.25, 1 A clamped
+    c.send(ACTUATOR(coil_mask=0b001, coil_mode=0, coil=[0.05, 0, 0, 0, 0, 0], wheel_mask=1,
+                    wheel_mode=ENUMS["wheel_mode"].speed, wheel=[100.0, 0, 0, 0]))
+    _, s = step(c, 20000)
+    ev = [m for m in c.drain(0.2) if type(m).__name__ == "EVENT"]
+    assert any("wheel speed mode" in m.detail for m in ev), ev
+    assert round(s.m_cmd[0], 6) == 0.1                               # refused as a whole
+    c.send(STOP(reason=0))
+    assert rt.wait(10) == 0
+    d = tmp_path / "nok"
+    d.mkdir()
+    rt = Classrt(d, ["--lockstep"], config_text(**coils))
+    c = Client(rt.port)
+    c.recv("HELLO")
+    c.send(cur)
+    _, s = step(c, 10000)
+    ev = [m for m in c.drain(0.2) if type(m).__name__ == "EVENT"]
+    assert list(s.m_cmd) == [0.0, 0.0, 0.0]
+    assert any("rt.coil_am2_per_a" in m.detail for m in ev), ev
+    c.send(STOP(reason=0))
+    assert rt.wait(10) == 0
+    bad = tmp_path / "bad.cfg"
+    bad.write_text(config_text(**coils, rt__coil_am2_per_a="[0.5, -1]"))
+    p = subprocess.run([str(build()), "--lockstep", "--config", str(bad)], capture_output=True, text=True,
+                       timeout=10)
+    assert p.returncode == 2 and "rt.coil_am2_per_a" in p.stderr and "out of range" in p.stderr
 
 
 def test_non_loopback_needs_token(tmp_path):

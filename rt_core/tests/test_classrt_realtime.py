@@ -1,4 +1,5 @@
-"""classrt in real time: 10 s at 200 Hz with no deadline miss (meant for an idle CI machine), honest
+"""classrt in real time: 10 s at 200 Hz with no deadline miss when cyclictest shows the machine idle
+(else no worse than the stalls cyclictest saw in the same window allow), honest
 miss accounting with the time base kept under a CPU hog on both cores, the unprivileged scheduling
 fallback line, a log readable after kill -9, and the command-line surface (--version, --help,
 errors naming the key)."""
@@ -13,7 +14,8 @@ import time
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
-from classrt_util import NATIVE, Classrt, build, config_text, read_log  # noqa: E402
+from classrt_util import (NATIVE, Classrt, build, config_text, cyclictest, cyclictest_stalls,  # noqa: E402
+                          read_log, rt_cpu)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -22,20 +24,65 @@ def _build():
 
 
 def test_ten_seconds_at_200_hz_no_miss(tmp_path):
+    """10 s at 200 Hz (5 ms period and deadline), scheduling `auto`: zero deadline misses on an idle
+    machine.
+
+    "Idle" is measured, not assumed. Debian's cyclictest runs at classrt's priority (SCHED_FIFO 80,
+    mlockall, /dev/cpu_dma_latency 0), one thread pinned to each CPU, for 2 s before the run and again
+    all through it. It wakes every 1 ms, five times per classrt period, so no stall long enough to cost
+    classrt a deadline can fall between two of its samples (a 5 ms sampler would miss a 5..10 ms stall
+    that falls between its wake-ups): a stall of S ms shows as a wake-up at least S - 1 ms late.
+    * If cyclictest saw no wake-up later than 3.5 ms (deadline - 1 ms sampling - 0.5 ms) on any CPU in
+      either window, the machine was idle: classrt must miss nothing.
+    * Otherwise the OS itself stalled (a VM's vCPU descheduled by its host, another tenant's load) and
+      classrt must do no worse than the OS allowed in the same 10 s: at most floor((L + 1 ms) / 5 ms) + 1
+      missed releases per stall of latency L, counted on the CPUs classrt's real-time thread could run on
+      (its pinned CPU under SCHED_FIFO; every CPU under SCHED_DEADLINE, which cannot be pinned).
+    In both cases the run ends on time, its time base intact and every release accounted for. Both
+    windows and the verdict are printed."""
+    pre = cyclictest(tmp_path / "pre.json", seconds=2)
+    assert pre.wait(20) == 0
+    during = cyclictest(tmp_path / "during.json", loops=10_000)
     rt = Classrt(tmp_path, ["--stats", str(tmp_path / "s.json"), "--quiet"],
                  config_text(**{"sim__duration_s": "10"}))
     t0 = time.monotonic()
     assert rt.wait(30) == 0
     wall = time.monotonic() - t0
+    assert during.wait(20) == 0
     st = json.loads((tmp_path / "s.json").read_text())
+    c_pre, c_all = cyclictest_stalls(tmp_path / "pre.json"), cyclictest_stalls(tmp_path / "during.json")
+    cpus = {rt_cpu()} if st["sched_policy"] == "SCHED_FIFO" and rt_cpu() is not None else None
+    c_run = cyclictest_stalls(tmp_path / "during.json", cpus)
+    idle = c_pre[1] == 0 and c_all[1] == 0
     print("10 s run:", st["sched_policy"], "misses", st["deadline_misses"], "wake", st["wake_latency_us"],
           "compute", st["step_compute_us"])
+    print("cyclictest (cycles, stalls, releases they can cost, max us): before", c_pre, "during", c_all,
+          "on classrt's CPUs", c_run, "->", "idle: zero misses required" if idle else "not idle: no worse than the OS")
+    assert c_pre[0] >= 1000 and c_all[0] >= 5000, "cyclictest did not run through the windows"
     assert st["steps"] == 2000 and st["sim_t_us"] == 10_000_000
+    assert st["ticks"] + st["abandoned"] == st["releases"]
     assert 9.9 < wall < 11.5
     assert st["sched_policy"] in ("SCHED_DEADLINE", "SCHED_FIFO")
-    assert st["deadline_misses"] == 0, st["wake_latency_us"]
+    if idle:
+        assert st["deadline_misses"] == 0, st["wake_latency_us"]
+    else:
+        assert st["deadline_misses"] <= c_run[2], (st["wake_latency_us"], c_run)
     hist = st["histogram"]["wake_latency"]
-    assert sum(c for _, c in hist["buckets"]) + hist["overflow"] == st["ticks"] == 2000
+    assert sum(c for _, c in hist["buckets"]) + hist["overflow"] == st["ticks"]
+
+
+def test_cyclictest_stall_reading(tmp_path):
+    """The reading of cyclictest's JSON the 10 s test relies on: below 3.5 ms is no stall; a stall of
+    latency L costs at most floor((L + 1 ms) / 5 ms) + 1 releases; overflows count as 100 ms; cpus picks
+    threads."""
+    js = tmp_path / "c.json"
+    js.write_text(json.dumps({"thread": {
+        "0": {"cpu": 0, "cycles": 1003, "max": 150000, "histogram": {"20": 1000, "3500": 1, "4000": 1}},
+        "1": {"cpu": 1, "cycles": 999, "max": 11081, "histogram": {"25": 998, "11081": 1}}}}))
+    # CPU 0: 4000 us -> (5000 // 5000) + 1 = 2, one overflow -> 101000 // 5000 + 1 = 21; 3500 is no stall
+    assert cyclictest_stalls(js, {0}) == (1003, 2, 23, 150000)
+    assert cyclictest_stalls(js, {1}) == (999, 1, 3, 11081)          # 12081 // 5000 + 1
+    assert cyclictest_stalls(js) == (999, 3, 26, 150000)
 
 
 def test_cpu_hog_misses_reported_and_time_base_kept(tmp_path):
@@ -132,7 +179,9 @@ def test_command_line_surface(tmp_path):
 
 def test_telemetry_every_step_no_loss_over_tcp(tmp_path):
     """--wait-start: controller and observer connect, START(realtime); 2 s at 200 Hz with STATE every
-    step: the observer receives every STATE the loop produced, in order, none lost."""
+    step: the observer receives every STATE the loop produced, in order, none lost. A real-time factor
+    other than 1 is refused (NACK bad_argument; the wall clock is the grid: faster or slower than real
+    time is lockstep's job) and the run waits for a valid START."""
     from classrt_util import Client
     from classhil.protocol import START, ENUMS
     rt = Classrt(tmp_path, ["--wait-start", "--stats", str(tmp_path / "s.json"), "--quiet"],
@@ -141,6 +190,8 @@ def test_telemetry_every_step_no_loss_over_tcp(tmp_path):
     ctl.recv("HELLO")
     obs = Client(rt.port, role=1)
     obs.recv("HELLO")
+    ctl.send(START(mode=ENUMS["run_mode"].realtime, rate=2.0))
+    assert ctl.recv("NACK").reason == ENUMS["nack_reason"].bad_argument
     ctl.send(START(mode=ENUMS["run_mode"].realtime, rate=1.0))
     states = []
     end = time.monotonic() + 10
@@ -152,3 +203,16 @@ def test_telemetry_every_step_no_loss_over_tcp(tmp_path):
     assert len(states) == st["ticks"] and st["telemetry_dropped"] == 0
     assert states[-1].time_us == 2_000_000
     assert all(b.step_count > a.step_count for a, b in zip(states, states[1:]))
+
+
+def test_telemetry_rate_is_configurable(tmp_path):
+    """rt.telemetry_every = 10: in real time STATE goes out every 10th step (20 Hz of a 200 Hz loop),
+    at the grid times, and the log holds exactly those."""
+    rt = Classrt(tmp_path, ["--log", str(tmp_path / "t.log"), "--stats", str(tmp_path / "s.json"), "--quiet"],
+                 config_text(**{"sim__duration_s": "0.5", "rt__telemetry_every": "10"}))
+    assert rt.wait(20) == 0
+    st = json.loads((tmp_path / "s.json").read_text())
+    states = [m for m in read_log(tmp_path / "t.log")[0] if type(m).__name__ == "STATE"]
+    assert st["steps"] == 100
+    assert [s.step_count for s in states] == list(range(10, 101, 10)) or st["deadline_misses"] > 0
+    assert all(s.step_count % 10 == 0 and s.time_us == s.step_count * 5000 for s in states)

@@ -6,6 +6,7 @@
 #include "crt_tcp.h"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <pty.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,6 +44,8 @@ static void test_tcp_policy(void)
     CHECK(crt_tcp_bind_allowed("127.0.0.1", "", err, sizeof err) == 0);
     CHECK(crt_tcp_bind_allowed("0.0.0.0", "", err, sizeof err) == -1 && strstr(err, "CLASSHIL_TOKEN"));
     CHECK(crt_tcp_bind_allowed("0.0.0.0", "s3cret", err, sizeof err) == 0);
+    CHECK(crt_tcp_bind_allowed("0.0.0.0", "0123456789abcdef", err, sizeof err) == 0);
+    CHECK(crt_tcp_bind_allowed("0.0.0.0", "0123456789abcdefX", err, sizeof err) == -1 && strstr(err, "at most 16"));
     CHECK(crt_token_equal("s3cret", "s3cret", 6) && !crt_token_equal("s3cret", "s3cre", 5));
     CHECK(!crt_token_equal("s3cret", "s3creT", 6) && !crt_token_equal("s3cret", "s3cret\0", 7));
     int port = 0;
@@ -84,11 +87,22 @@ static void test_sched(void)
     crt_policy_t p;
     CHECK(crt_policy_parse("fifo", &p) == 0 && p == CRT_POL_FIFO);
     CHECK(crt_policy_parse("rr", &p) == -1);
-    crt_sched_req_t req = {CRT_POL_OTHER, 500000, 5000000, 5000000, 80};
+    crt_sched_req_t req = {CRT_POL_OTHER, 500000, 5000000, 5000000, 80, -1};
     crt_sched_result_t res;
     crt_sched_apply(&req, &res);
     CHECK(res.got == CRT_POL_OTHER && strcmp(res.name, "SCHED_OTHER") == 0);
-    CHECK(strstr(res.line, "SCHED_OTHER") != NULL);
+    CHECK(strstr(res.line, "SCHED_OTHER") != NULL && strstr(res.line, "pinned") == NULL);
+    /* pinning (rt.cpu auto = the last CPU): the thread then runs there and the line says so */
+    req.cpu = crt_sched_pick_cpu(-2);
+    CHECK(crt_sched_pick_cpu(-1) == -1 && crt_sched_pick_cpu(100000) == -1);
+    crt_sched_apply(&req, &res);
+    if (req.cpu >= 0) {
+        char want[48];
+        snprintf(want, sizeof want, "pinned to CPU %d", req.cpu);
+        CHECK(strstr(res.line, want) != NULL && sched_getcpu() == req.cpu);
+    }
+    CHECK(crt_pin_away_from(-1) == 0);
+    req.cpu = -1;
     /* impossible SCHED_DEADLINE parameters (runtime > deadline) are refused by every kernel: the line
      * must say so and name what it fell back to */
     req.want = CRT_POL_DEADLINE;
