@@ -81,7 +81,7 @@ static int add_serial(crt_opts_t *o, const char *spec)
     snprintf(s->name, sizeof s->name, "%s", name);
     snprintf(role, sizeof role, "%s", r);
     snprintf(s->device, sizeof s->device, "%s", dev);
-    s->baud = baud ? strtol(baud, NULL, 10) : 115200;
+    s->baud = baud ? strtol(baud, NULL, 10) : CRT_DEFAULT_BAUD;
     s->role = crt_role_parse(role);
     if (s->role < CHP_ROLE_FC) {
         fprintf(stderr, "classrt: --serial %s: role '%s' must be sensor_emulator, helmholtz or fc\n", spec, role);
@@ -258,7 +258,7 @@ static crt_serial_cfg_t *serial_named(crt_opts_t *o, const char *name, size_t n)
     crt_serial_cfg_t *s = &o->serial[o->n_serial++];
     memset(s, 0, sizeof *s);
     memcpy(s->name, name, n);
-    s->baud = 115200;
+    s->baud = CRT_DEFAULT_BAUD;
     s->role = -1;
     return s;
 }
@@ -328,7 +328,7 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
             memcpy(s->device, v->str, strlen(v->str) + 1);
         } else if (!strcmp(f, "baud")) {
             if (v->is_str || !crt_serial_speed_ok((long)v->num))
-                return "unsupported baud rate (standard rates 1200 .. 1000000)";
+                return "unsupported baud rate (1200 .. 4000000)";
             s->baud = (long)v->num;
         } else if (!strcmp(f, "role")) {
             s->role = v->is_str ? crt_role_parse(v->str) : -1;

@@ -24,16 +24,19 @@ unsigned crt_serial_speed(long baud)
 
 int crt_serial_speed_ok(long baud)
 {
-    return crt_serial_speed(baud) != 0;
+    return crt_serial_speed(baud) != 0 || (baud >= CRT_SERIAL_MIN_BAUD && baud <= CRT_SERIAL_MAX_BAUD);
 }
 
 int crt_serial_open(const char *path, long baud, char *err, size_t errlen)
 {
-    speed_t sp = (speed_t)crt_serial_speed(baud);
-    if (!sp) {
-        snprintf(err, errlen, "%s: unsupported baud rate %ld (1200..1000000, standard values)", path, baud);
+    if (!crt_serial_speed_ok(baud)) {
+        snprintf(err, errlen, "%s: unsupported baud rate %ld (%d..%d)", path, baud, CRT_SERIAL_MIN_BAUD,
+                 CRT_SERIAL_MAX_BAUD);
         return -1;
     }
+    /* A rate without a Bnnn constant is set afterwards through termios2; B38400 is a placeholder. */
+    speed_t std = (speed_t)crt_serial_speed(baud);
+    speed_t sp = std ? std : B38400;
     int fd = open(path, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
         snprintf(err, errlen, "%s: open: %s", path, strerror(errno));
@@ -50,7 +53,8 @@ int crt_serial_open(const char *path, long baud, char *err, size_t errlen)
     tio.c_cflag &= ~(CSTOPB | CRTSCTS | PARENB);
     tio.c_cc[VMIN] = 0;
     tio.c_cc[VTIME] = 0;
-    if (cfsetispeed(&tio, sp) != 0 || cfsetospeed(&tio, sp) != 0 || tcsetattr(fd, TCSANOW, &tio) != 0) {
+    if (cfsetispeed(&tio, sp) != 0 || cfsetospeed(&tio, sp) != 0 || tcsetattr(fd, TCSANOW, &tio) != 0 ||
+        (!std && crt_serial_set_custom(fd, baud) != 0)) {
         snprintf(err, errlen, "%s: cannot set %ld baud: %s", path, baud, strerror(errno));
         close(fd);
         return -1;

@@ -60,14 +60,20 @@ static void test_serial(void)
 {
     char err[200];
     CHECK(crt_serial_speed(115200) == B115200 && crt_serial_speed(1000000) == B1000000);
-    CHECK(crt_serial_speed(1234) == 0);
+    CHECK(crt_serial_speed(250000) == 0 && crt_serial_speed_ok(250000)); /* no B250000: termios2 */
+    CHECK(!crt_serial_speed_ok(1199) && !crt_serial_speed_ok(4000001));
     int m, s;
     char name[64];
     CHECK(openpty(&m, &s, name, NULL, NULL) == 0);
-    CHECK(crt_serial_open(name, 1234, err, sizeof err) == -1 && strstr(err, "baud"));
+    CHECK(crt_serial_open(name, 1199, err, sizeof err) == -1 && strstr(err, "baud"));
+    CHECK(crt_serial_open(name, 5000000, err, sizeof err) == -1 && strstr(err, "baud"));
+    /* the firmware's exact 16 MHz rate, set through termios2/BOTHER and read back */
+    int fd250 = crt_serial_open(name, 250000, err, sizeof err);
+    CHECK(fd250 >= 0 && crt_serial_get_speed(fd250) == 250000);
+    close(fd250);
     CHECK(crt_serial_open("/nonexistent/tty", 115200, err, sizeof err) == -1 && strstr(err, "/nonexistent/tty"));
     int fd = crt_serial_open(name, 1000000, err, sizeof err);
-    CHECK(fd >= 0);
+    CHECK(fd >= 0 && crt_serial_get_speed(fd) == 1000000);
     /* raw: bytes 0x00, 0x0a, 0x0d, 0x03 pass unchanged in both directions */
     unsigned char out[4] = {0x00, 0x0a, 0x0d, 0x03}, in[8];
     CHECK(write(m, out, 4) == 4);
