@@ -112,11 +112,12 @@ def main(argv):
     step_us = vals["all_every_step_us_per_step"]
     for k, v in vals.items():
         if k.startswith("model_"):
-            per_step = not any(x in k for x in ("full", "nrlmsise", "msis_only", "exponential"))
+            per_step = not any(x in k for x in ("full", "nrlmsise", "msis_only", "exponential", "earth_rotation"))
             share = f"{100 * v / step_us:5.1f} %" if per_step else "  (not in this case)"
             print(f"  {k[6:-3]:28s} {v:8.4f} us  {share}")
     print("  (teme_to_gcrs_full runs once per orbit.frame_dt_s = 60 s, not per step; SGP4 every "
-          "orbit.sgp4_dt_s = 10 s by default, Hermite in between)")
+          "orbit.sgp4_dt_s = 10 s by default, Hermite in between; earth_rotation is chl_gcrs_to_itrs_matrix,"
+          " which the step replaces by the same matrix with the rotation angle advanced from a 60 s anchor)")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 /* The simulated satellite: orbit, environment, torques and RK4 attitude dynamics (see chl/sim.h). */
 #include <stdio.h>
 #include <string.h>
+#include <erfa.h>
 #include "chl/sim.h"
 #include "chl/attitude.h"
 #include "chl/quat.h"
@@ -95,8 +96,56 @@ static double wgs84_height(const double r[3])
     if (p < 1e-3) return fabs(z) - b;
     double t = z * a / (p * b), c = 1.0 / sqrt(1.0 + t * t), sn = t * c;
     double num = z + ep2 * b * sn * sn * sn, den = p - e2 * a * c * c * c;
-    double rr = sqrt(num * num + den * den), sphi = num / rr, cphi = den / rr;
+    double irr = 1.0 / sqrt(num * num + den * den), sphi = num * irr, cphi = den * irr;
     return p * cphi + z * sphi - a * sqrt(1.0 - e2 * sphi * sphi);
+}
+
+/* GCRS -> ITRS exactly as chl_gcrs_to_itrs_matrix builds it, R = W R3(ERA) (C0 + dt C'), but with the
+ * Earth rotation angle advanced from an anchor instead of eraEra00 (three fmod) and a sin/cos pair at
+ * every step: ERA is linear in UT1, dERA/dt = 2 pi 1.00273781191135448 rad per UT1 day, and UT1 - UTC
+ * (eop.dut1_s) is constant over a run, so ERA(t) = ERA(t0) + OMEGA_ERA (t - t0). The anchor (eraEra00,
+ * cos, sin) is re-taken every ERA_ANCHOR_S, which keeps |ERA - ERA0| < 4.4e-3 rad, where the Taylor
+ * polynomials below are exact to < 1e-20 (test_sim_environment.py: r_ecef against the full matrix). */
+#define ERA_ANCHOR_S 60.0
+#define OMEGA_ERA (2.0 * 3.14159265358979323846 * 1.00273781191135448 / 86400.0)   /* rad/s of UTC */
+static void earth_rotation(chl_sim_env_t *e, double t, chl_jd_t jd, double R[3][3])
+{
+    if (!(t >= e->era_t0_s && t < e->era_t0_s + ERA_ANCHOR_S)) {
+        double era = eraEra00(jd.jd1, jd.jd2 + e->er.dut1_s / CHL_SECONDS_PER_DAY);
+        e->era_c0 = cos(era);
+        e->era_s0 = sin(era);
+        e->era_t0_s = t;
+    }
+    double d = OMEGA_ERA * (t - e->era_t0_s), d2 = d * d;
+    double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    double c = e->era_c0 * cd - e->era_s0 * sd, s = e->era_s0 * cd + e->era_c0 * sd;
+    double dt = chl_jd_diff_seconds(jd, e->er.epoch_utc), C[3][3], M[3][3];
+    const chl_earth_rot_t *er = &e->er;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            C[i][j] = er->c2i[i][j] + dt * er->c2i_rate[i][j];
+    for (int j = 0; j < 3; j++) {         /* M = R3(era) C */
+        M[0][j] = c * C[0][j] + s * C[1][j];
+        M[1][j] = -s * C[0][j] + c * C[1][j];
+        M[2][j] = C[2][j];
+    }
+    for (int i = 0; i < 3; i++)           /* R = W M */
+        for (int j = 0; j < 3; j++)
+            R[i][j] = er->pom[i][0] * M[0][j] + er->pom[i][1] * M[1][j] + er->pom[i][2] * M[2][j];
+}
+
+/* chl_eclipse_fraction, with its commonest answer found without trigonometry: on the Sun's side of the
+ * terminator plane through the satellite (r . (r_sun - r) >= 0) the separation of the Earth and Sun disks
+ * is >= 90 deg, and their apparent radii add up to <= 90 deg whenever |r| cos(asin(R_sun / d)) >= R_E,
+ * so the disks are apart and the satellite is sunlit (the function's own first case). */
+static double eclipse_fraction(const double r[3], const double r_sun[3])
+{
+    double d[3] = { r_sun[0] - r[0], r_sun[1] - r[1], r_sun[2] - r[2] };
+    double rs2 = chl_dot3(r, r), ds2 = chl_dot3(d, d);
+    const double Rs = CHL_SUN_RADIUS_M, Re = CHL_EARTH_RADIUS_M;
+    if (chl_dot3(r, d) >= 0 && ds2 > Rs * Rs && rs2 * (1.0 - Rs * Rs / ds2) >= Re * Re) return 1.0;
+    return chl_eclipse_fraction(r, r_sun);
 }
 
 static void environment_at(chl_sim_t *sim, double t)
@@ -117,7 +166,7 @@ static void environment_at(chl_sim_t *sim, double t)
         e->igrf.nmax = sim->cfg.igrf_nmax;
         sim->t_igrf_next_s = t + IGRF_REFRESH_S;
     }
-    chl_gcrs_to_itrs_matrix(&e->er, jd, e->R_ei);
+    earth_rotation(e, t, jd, e->R_ei);
     chl_mv3(e->R_ei, st->r_eci, st->r_ecef);
     double b_ecef[3];
     chl_igrf_eval_ecef(&e->igrf, st->r_ecef, b_ecef);
@@ -125,8 +174,9 @@ static void environment_at(chl_sim_t *sim, double t)
     chl_sun_interp_eval(&e->sun, jd, e->r_sun_m);
     double s[3] = { e->r_sun_m[0] - st->r_eci[0], e->r_sun_m[1] - st->r_eci[1], e->r_sun_m[2] - st->r_eci[2] };
     st->sun_dist_m = chl_norm3(s);
-    for (int i = 0; i < 3; i++) st->sun_eci[i] = s[i] / st->sun_dist_m;
-    st->eclipse = chl_eclipse_fraction(st->r_eci, e->r_sun_m);
+    double inv_d = 1.0 / st->sun_dist_m;
+    for (int i = 0; i < 3; i++) st->sun_eci[i] = s[i] * inv_d;
+    st->eclipse = eclipse_fraction(st->r_eci, e->r_sun_m);
     if (e->atm.model == CHL_ATM_NRLMSISE00) {   /* needs the geodetic place and the date */
         double lat, lon;
         chl_ecef_to_geodetic(st->r_ecef, &lat, &lon, &st->alt_m);
@@ -151,15 +201,14 @@ typedef struct {
     double wheel_cmd[CHL_MAX_WHEELS];
 } step_inputs_t;
 
-/* Torques per source at attitude q, rate w, wheel momenta h. rec (may be NULL) records each source. */
-static void derivative(const chl_sim_t *sim, const step_inputs_t *in, const double q[4], const double w[3],
-                       const double *hw, double qd[4], double wd[3], double *hwd, chl_sim_state_t *rec)
+/* Torques per source at attitude q (R = R(q), built once per stage by the caller), rate w, wheel momenta
+ * h. rec (may be NULL) records each source. */
+static void derivative(const chl_sim_t *sim, const step_inputs_t *in, const double R[3][3], const double q[4],
+                       const double w[3], const double *hw, double qd[4], double wd[3], double *hwd,
+                       chl_sim_state_t *rec)
 {
     const chl_sim_config_t *c = &sim->cfg;
-    double Rs[3][3], v[3], T[3] = { 0, 0, 0 }, t[3];
-    const double (*R)[3] = Rs;
-    if (q == sim->st.q_ib) R = sim->R_ib;       /* stage 1: R(q) of the current state, from body_outputs */
-    else chl_quat_to_dcm(q, Rs);
+    double v[3], T[3] = { 0, 0, 0 }, t[3];
     if (c->use_gg) {
         chl_mtv3(R, in->zen_i, v);
         chl_torque_gg_unit(c->sc.J_b, v, in->k_gg, t);
@@ -271,16 +320,15 @@ static void rk4(chl_sim_t *sim, const step_inputs_t *in, double dt)
     int nw = sim->cfg.n_wheels;
     double kq[4][4], kw[4][3], kh[4][CHL_MAX_WHEELS], qs[4], ws[3], hs[CHL_MAX_WHEELS];
     static const double c[4] = { 0.0, 0.5, 0.5, 1.0 };
-    for (int s = 0; s < 4; s++) {
-        if (s == 0) {   /* the state itself: derivative() then reuses R(q) of body_outputs */
-            derivative(sim, in, st->q_ib, st->omega_b, st->wheel_h, kq[0], kw[0], kh[0], st);
-            continue;
-        }
-        double a = c[s] * dt;
+    /* stage 1 is the state itself: R(q) from body_outputs, and the torques are recorded */
+    derivative(sim, in, (const double (*)[3])sim->R_ib, st->q_ib, st->omega_b, st->wheel_h, kq[0], kw[0], kh[0], st);
+    for (int s = 1; s < 4; s++) {
+        double a = c[s] * dt, Rs[3][3];
         for (int i = 0; i < 4; i++) qs[i] = st->q_ib[i] + a * kq[s - 1][i];
         for (int i = 0; i < 3; i++) ws[i] = st->omega_b[i] + a * kw[s - 1][i];
         for (int i = 0; i < nw; i++) hs[i] = st->wheel_h[i] + a * kh[s - 1][i];
-        derivative(sim, in, qs, ws, hs, kq[s], kw[s], kh[s], NULL);
+        chl_quat_to_dcm(qs, Rs);
+        derivative(sim, in, (const double (*)[3])Rs, qs, ws, hs, kq[s], kw[s], kh[s], NULL);
     }
     const double d6 = dt / 6.0;
     for (int i = 0; i < 4; i++) st->q_ib[i] += d6 * (kq[0][i] + 2 * kq[1][i] + 2 * kq[2][i] + kq[3][i]);
@@ -346,7 +394,7 @@ static void record_torques(chl_sim_t *sim)
     double qd[4], wd[3], hd[CHL_MAX_WHEELS];
     chl_sim_state_t *st = &sim->st;
     step_inputs(sim, &in);
-    derivative(sim, &in, st->q_ib, st->omega_b, st->wheel_h, qd, wd, hd, st);
+    derivative(sim, &in, (const double (*)[3])sim->R_ib, st->q_ib, st->omega_b, st->wheel_h, qd, wd, hd, st);
 }
 
 /* ---------------------------------------------------------------- API */
@@ -414,6 +462,7 @@ int chl_sim_init(chl_sim_t *sim, const chl_sim_config_t *cfg, char *err, size_t 
             return fail(err, errlen, CHL_E_RANGE, "sensors.%s: rejected by the sensor model%s", i ? "gyro" : "mag", "");
     sim->orb.t_frame_next_s = 0;
     sim->env.t_er_next_s = sim->env.t_sun_next_s = sim->t_igrf_next_s = 0;
+    sim->env.era_t0_s = -1e300;   /* no Earth-rotation anchor yet */
     if (c->sgp4_dt_s > 0) {
         if ((rc = set_node(sim, 0, 0.0)) == 0) rc = set_node(sim, 1, c->sgp4_dt_s);
         hermite_coefficients(&sim->orb, c->sgp4_dt_s);

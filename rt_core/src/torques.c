@@ -22,45 +22,10 @@ void chl_plates_prepare(chl_plates_t *ps, const chl_plate_t *p, const double (*r
         ps->S[i] = p[i].area_m2;
         ps->r_spec[i] = p[i].r_spec;
         ps->r_diff3[i] = p[i].r_diff / 3.0;
+        ps->S2d[i] = 2.0 * p[i].area_m2 * ps->r_diff3[i];
+        ps->S2s[i] = 2.0 * p[i].area_m2 * p[i].r_spec;
+        ps->S1s[i] = p[i].area_m2 * (1.0 - p[i].r_spec);
     }
-}
-
-void chl_plates_aero(const chl_plates_t *ps, double rho, const double v[3], double T[3], double F[3])
-{
-    /* F_i = k_i v with k_i = -1/2 rho C_D S_i max(n_i.v, 0)  (|v| v max(cos th, 0) = max(n.v, 0) v),
-     * so T = sum r_i x (k_i v) = (sum k_i r_i) x v and F = (sum k_i) v: one cross product in all. */
-    double kr[3] = { 0, 0, 0 }, ks = 0;
-    for (int i = 0; i < ps->n; i++) {
-        double nv = chl_dot3(ps->n_b[i], v);
-        if (nv <= 0) continue;                        /* plate in the wake */
-        double k = -rho * ps->half_cdS[i] * nv;
-        ks += k;
-        kr[0] += k * ps->r[i][0]; kr[1] += k * ps->r[i][1]; kr[2] += k * ps->r[i][2];
-    }
-    chl_cross3(kr, v, T);
-    if (F) for (int j = 0; j < 3; j++) F[j] = ks * v[j];
-}
-
-void chl_plates_srp(const chl_plates_t *ps, double P, const double s[3], double T[3], double F[3])
-{
-    /* F_i = a_i n_i + b_i s with a_i = -P S c 2 (R_diff/3 + R_spec c), b_i = -P S c (1 - R_spec), c = n_i.s,
-     * so T = sum a_i (r_i x n_i) + (sum b_i r_i) x s and F = sum a_i n_i + (sum b_i) s. */
-    double Tn[3] = { 0, 0, 0 }, br[3] = { 0, 0, 0 }, Fn[3] = { 0, 0, 0 }, bs = 0;
-    if (P > 0) {
-        for (int i = 0; i < ps->n; i++) {
-            double c = chl_dot3(ps->n_b[i], s);
-            if (c <= 0) continue;                     /* plate facing away from the Sun */
-            double pc = -P * ps->S[i] * c;
-            double a = pc * 2.0 * (ps->r_diff3[i] + ps->r_spec[i] * c);
-            double b = pc * (1.0 - ps->r_spec[i]);
-            for (int j = 0; j < 3; j++) { Tn[j] += a * ps->rxn[i][j]; br[j] += b * ps->r[i][j]; }
-            if (F) for (int j = 0; j < 3; j++) Fn[j] += a * ps->n_b[i][j];
-            bs += b;
-        }
-    }
-    chl_cross3(br, s, T);
-    for (int j = 0; j < 3; j++) T[j] += Tn[j];
-    if (F) for (int j = 0; j < 3; j++) F[j] = Fn[j] + bs * s[j];
 }
 
 void chl_torque_aero(const chl_plate_t *p, const double (*r_cp)[3], int n, double rho, const double v[3],

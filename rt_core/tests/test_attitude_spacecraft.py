@@ -69,3 +69,28 @@ def test_user_frame_axes_and_origin():
         assert np.allclose(list(sc.plate[i].r_cp_b), C @ (c - o))
     bad = np.diag([1.0, 1.0, -1.0])                                  # a reflection is refused
     assert lib.chl_spacecraft_change_frame(sc, ffi.new("double[3][3]", bad.tolist()), [0, 0, 0]) == lib.CHL_E_ARG
+
+
+def test_user_frame_through_the_configuration():
+    """[spacecraft] axes and origin_m (the paper's "any origin offset or axis change") reach the simulation:
+    the flat form holds C (p - o) for the CoM and every centre of pressure, C n for every normal, and the
+    simulation's inertia is C J C^T (checked against the default CDS 3U values computed here)."""
+    import os
+    import sys
+    sys.path.insert(0, os.path.dirname(__file__))
+    from _sim_common import base_config
+    from classhil import config
+    from classhil.core import Simulation
+    C = np.array([[0, 1.0, 0], [-1.0, 0, 0], [0, 0, 1.0]])       # user x = CDS y, user y = CDS -x
+    o = np.array([0.01, 0.0, 0.02])                                 # user origin, CDS axes (m)
+    doc = base_config(spacecraft={"axes": C.tolist(), "origin_m": o.tolist(), "com_m": [0.001, 0.002, 0.003]})
+    flat = {ln.split(" = ")[0]: ln.split(" = ")[1] for ln in config.to_flat(doc).splitlines() if " = " in ln}
+    vec = lambda k: np.array(eval(flat[k]))  # noqa: E731 (numbers and lists only)
+    assert np.allclose(vec("spacecraft.com_m"), C @ (np.array([0.001, 0.002, 0.003]) - o), atol=1e-15)
+    sc = default_sc()
+    normals = np.array([list(sc.plate[i].n_b) for i in range(6)])
+    cps = np.array([list(sc.plate[i].r_cp_b) for i in range(6)])
+    assert np.allclose(vec("plates.normal").reshape(6, 3), normals @ C.T, atol=1e-15)
+    assert np.allclose(vec("plates.cp_m").reshape(6, 3), (cps - o) @ C.T, atol=1e-15)
+    J = np.array([[sc.J_b[i][j] for j in range(3)] for i in range(3)])
+    assert np.allclose(Simulation.from_dict(doc).inertia, C @ J @ C.T, rtol=1e-14, atol=0)

@@ -1,7 +1,8 @@
 """The environment as the simulation computes it at each step, against independent references:
 B against ppigrf (IGRF-14) rotated to ECI by the full IAU 2006/2000A matrix, the Sun direction against the
 full chl_sun_eci, eclipse and exponential density against the env functions, the fast ellipsoidal height
-against eraGc2gd (chl_ecef_to_geodetic), and the body-axis truths against R(q)^T."""
+against eraGc2gd (chl_ecef_to_geodetic), the ECEF position against the full GCRS -> ITRS matrix, and the
+body-axis truths against R(q)^T."""
 import os
 import sys
 from datetime import datetime, timedelta
@@ -38,6 +39,8 @@ def test_environment_against_references():
         lib.chl_gcrs_to_itrs_matrix_full(jd, ffi.NULL, Rei)
         Rei = np.array([[Rei[i][j] for j in range(3)] for i in range(3)])
         re = Rei @ r
+        # the sim's Earth rotation (incremental ERA, cached slow part) against the full IAU 2006/2000A matrix
+        worst["r_ecef_m"] = max(worst.get("r_ecef_m", 0.0), np.max(np.abs(re - sim.r_ecef)))
         rk = np.linalg.norm(re) / 1e3
         th = np.arccos(re[2] / np.linalg.norm(re))
         ph = np.arctan2(re[1], re[0])
@@ -67,6 +70,7 @@ def test_environment_against_references():
     assert worst["B_nT"] < 1.0            # ppigrf (IGRF-14) vs rt_core IGRF-14 + frames
     assert worst["sun_rad"] < 1e-6        # Sun Taylor expansion vs eraEpv00
     assert worst["h_m"] < 1e-3            # trig-free Bowring height vs eraGc2gd
+    assert worst["r_ecef_m"] < 1e-3       # 0.03 mas at 7000 km: the cached slow part's bound
 
 
 def test_nrlmsise00_through_the_sim():

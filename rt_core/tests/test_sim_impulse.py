@@ -1,6 +1,9 @@
 """The paper's impulse test (Table 2 behaviour), from examples/paper_spin.toml: H in ECI is constant for
 the first 100 minutes, then the ECI impulse changes it by exactly T_I * duration in x and y and leaves z
 unchanged."""
+import os
+import sys
+
 import numpy as np
 import pytest
 
@@ -8,12 +11,21 @@ from classhil import config
 from classhil.core import Simulation
 from classhil.paths import EXAMPLES_DIR
 
+sys.path.insert(0, os.path.dirname(__file__))
+from _sim_common import quat_to_dcm  # noqa: E402
+
 
 def test_paper_spin_impulse_changes_h_by_the_impulse_only_in_its_axes():
     doc = config.read_toml(EXAMPLES_DIR / "paper_spin.toml")
     doc["sim"]["env_every"] = 10**9          # torque-free: the environment is not needed every step
     sim = Simulation.from_dict(doc, base_dir=EXAMPLES_DIR)
     H0 = sim.h_inertial
+    # Table 1, "expected": H_I = R_Ib J_b omega_b (paper eq. 21-22), computed here from the TOML values
+    q = np.array(doc["attitude"]["q"])
+    J = np.diag(doc["spacecraft"]["inertia_kg_m2"])
+    H_expected = quat_to_dcm(q) @ J @ np.radians(doc["attitude"]["omega_deg_s"])
+    print(f"Table 1: expected H_I {H_expected}, simulated {H0}")
+    assert np.allclose(H0, H_expected, rtol=0, atol=1e-12 * np.linalg.norm(H_expected))
     t_imp = doc["external_torques"][0]["t_start_min"] * 60.0
     dur = doc["external_torques"][0]["duration_s"]
     T_I = np.array(doc["external_torques"][0]["torque_nm"])

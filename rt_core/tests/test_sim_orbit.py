@@ -43,10 +43,20 @@ def test_iss_orbit_period_angular_momentum_apsides():
     h_tle = np.sqrt(MU_KM * a * (1 - ecc**2))
     rn = np.linalg.norm(r, axis=1)
     vn = np.linalg.norm(v, axis=1)
-    print(f"ISS: period {T_sim:.3f} min (TLE {T_tle:.3f} min); h = {h.mean():.1f} km^2/s (TLE {h_tle:.1f}), "
-          f"variation {(h.max() - h.min()) / h.mean() * 100:.4f} %; apogee {rn.max():.1f} km "
-          f"(alt {rn.max() - RE_KM:.1f}), perigee {rn.min():.1f} km (alt {rn.min() - RE_KM:.1f}); "
-          f"v at apogee {vn[np.argmax(rn)]:.3f} km/s, at perigee {vn[np.argmin(rn)]:.3f} km/s")
+    # the paper's Table 3: apogee and perigee speeds, hand-calculated (vis-viva with a = (r_a + r_p) / 2 of the
+    # simulated apsides) vs simulated
+    r_a, r_p = rn.max(), rn.min()
+    a_ap = (r_a + r_p) / 2
+    v_exp = {k: np.sqrt(MU_KM * (2 / rr - 1 / a_ap)) for k, rr in (("apogee", r_a), ("perigee", r_p))}
+    v_sim = {"apogee": vn[np.argmax(rn)], "perigee": vn[np.argmin(rn)]}
+    print(f"ISS: period {T_sim:.3f} min (TLE {T_tle:.3f} min, paper 92.83); h = {h.mean():.1f} km^2/s "
+          f"(TLE {h_tle:.1f}, paper 52070), variation {(h.max() - h.min()) / h.mean() * 100:.4f} %; "
+          f"apogee {r_a:.1f} km (alt {r_a - RE_KM:.1f}; paper 6807), perigee {r_p:.1f} km "
+          f"(alt {r_p - RE_KM:.1f}; paper 6790)")
+    for k in ("apogee", "perigee"):
+        print(f"  Table 3 {k}: expected (vis-viva) {v_exp[k]:.4f} km/s, simulated {v_sim[k]:.4f} km/s, "
+              f"error {abs(v_sim[k] - v_exp[k]) / v_exp[k] * 100:.3f} %")
+        assert abs(v_sim[k] - v_exp[k]) / v_exp[k] < 1e-3     # measured 0.03 %; the paper: 0.106 %, 0.013 %
     assert len(tc) >= 3
     assert abs(T_sim - T_tle) < 0.1
     assert (h.max() - h.min()) / h.mean() < 1e-3

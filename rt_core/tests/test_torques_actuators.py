@@ -77,3 +77,26 @@ def test_wheel_friction():
     expected = w_inf + (w0 - w_inf) * np.exp(-20.0 / tau)
     assert sim.wheel_speeds[0] == pytest.approx(expected, rel=1e-8)
     assert np.allclose(sim.h_inertial, H0, atol=1e-15)   # friction is internal: total H kept
+
+
+def test_external_torque_in_each_frame_and_residual_dipole():
+    """The external torque setter in body, ECI and LVLH axes, against R(q)^T and an LVLH triad written out
+    here (x along v, y = -(r x v)/|r x v|, z = -r/|r|, as the paper); and the residual dipole m x B_b."""
+    sim = Simulation.from_dict(base_config(attitude={"q": [0.9, 0.1, -0.3, 0.2], "omega_deg_s": [1, -2, 3]},
+                                           torques={"residual_dipole": True},
+                                           spacecraft={"residual_dipole_am2": [0.01, -0.02, 0.005]}))
+    sim.step(10)
+    T = np.array([1e-5, -2e-5, 3e-5])
+    for frame in ("body", "eci", "lvlh"):
+        sim.set_external_torque(T, frame=frame)
+        sim.set_attitude(sim.q_ib, sim.omega_b)            # re-evaluates the torque fields at this state
+        r, v = sim.r_eci, sim.v_eci
+        z = -r / np.linalg.norm(r)
+        y = -np.cross(r, v) / np.linalg.norm(np.cross(r, v))
+        R_il = np.column_stack((np.cross(y, z), y, z))
+        T_i = {"body": quat_to_dcm(sim.q_ib) @ T, "eci": T, "lvlh": R_il @ T}[frame]
+        expected = quat_to_dcm(sim.q_ib).T @ T_i
+        assert np.allclose(sim.torques["ext"], expected, rtol=1e-12, atol=1e-20), frame
+    m = np.array([0.01, -0.02, 0.005])
+    assert np.allclose(sim.torques["residual"], np.cross(m, sim.b_body), rtol=1e-12, atol=1e-22)
+    assert np.linalg.norm(sim.torques["residual"]) > 1e-8

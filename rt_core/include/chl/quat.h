@@ -62,8 +62,10 @@ void chl_quat_conj(const double q[4], double r[4]);
 static inline double chl_quat_normalize(double q[4])
 {
     double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    if (n > 0)
-        for (int i = 0; i < 4; i++) q[i] /= n;
+    if (n > 0) {
+        double in = 1.0 / n;   /* one division, not four: this runs after every RK4 step */
+        for (int i = 0; i < 4; i++) q[i] *= in;
+    }
     return n;
 }
 

@@ -75,6 +75,8 @@ typedef struct {
     chl_sun_interp_t sun;      /* Taylor expansion of the Sun, re-centred every hour */
     double t_sun_next_s;       /* when the Sun expansion is re-centred */
     double t_er_next_s;        /* when the Earth-rotation slow part is refreshed */
+    double era_t0_s;           /* anchor of the Earth rotation angle (sim s; < 0: none yet) */
+    double era_c0, era_s0;     /* cos, sin of the Earth rotation angle at the anchor */
     double R_ei[3][3];         /* GCRS -> ITRS at the last environment update */
     double r_sun_m[3];         /* Earth centre -> Sun, GCRS */
 } chl_sim_env_t;
