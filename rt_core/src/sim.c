@@ -298,7 +298,9 @@ static void step_inputs(const chl_sim_t *sim, step_inputs_t *in)
     double r = chl_norm3(st->r_eci);
     for (int i = 0; i < 3; i++) in->zen_i[i] = st->r_eci[i] / r;
     in->k_gg = 3.0 * CHL_MU_EARTH / (r * r * r);
-    chl_atm_vrel(st->r_eci, st->v_eci, in->vrel_i);
+    /* about the Earth's true axis (row 3 of R_ei does not depend on the rotation angle, so a stale
+     * R_ei between environment updates changes nothing); ECI z would be ~2 m/s off in LEO */
+    chl_atm_vrel_axis((const double (*)[3])sim->env.R_ei, st->r_eci, st->v_eci, in->vrel_i);
     memcpy(in->s_i, st->sun_eci, sizeof in->s_i);
     memcpy(in->b_i, st->b_eci, sizeof in->b_i);
     in->rho = st->rho;
@@ -347,7 +349,7 @@ static void body_outputs(chl_sim_t *sim)
     chl_quat_to_dcm(st->q_ib, R);
     chl_mtv3(R, st->b_eci, st->b_body);
     chl_mtv3(R, st->sun_eci, st->sun_body);
-    chl_atm_vrel(st->r_eci, st->v_eci, vrel_i);
+    chl_atm_vrel_axis((const double (*)[3])sim->env.R_ei, st->r_eci, st->v_eci, vrel_i);
     chl_mtv3(R, vrel_i, st->v_rel_b);
     chl_mv3(sim->Js, st->omega_b, st->h_body);
     for (int k = 0; k < c->n_wheels; k++) {

@@ -129,9 +129,15 @@ def test_srp_through_sim_sunlit_penumbra_umbra():
 def test_aero_relative_wind_through_sim():
     sim = _sim(attitude={"q": [0.7, 0.2, -0.1, 0.4]})
     R = quat_to_dcm(sim.q_ib)
-    wE = np.array([0, 0, 7.292115e-5])
-    v_rel = sim.v_eci - np.cross(wE, sim.r_eci)                       # co-rotating atmosphere
-    assert np.allclose(sim.v_rel_b, R.T @ v_rel, rtol=1e-13)
+    # co-rotating atmosphere: omega_E along the Earth's axis at the date (ITRS z in GCRS, from the
+    # full IAU 2006/2000A matrix), not along ECI z, which precession has tilted by ~0.15 deg
+    from classhil.core.frames import gcrs_to_itrs_matrix
+    axis = np.asarray(gcrs_to_itrs_matrix(sim.jd_utc))[2]
+    wE = 7.292115e-5 * axis
+    v_rel = sim.v_eci - np.cross(wE, sim.r_eci)
+    assert np.allclose(sim.v_rel_b, R.T @ v_rel, rtol=1e-12)
+    v_rel_z = sim.v_eci - np.cross([0, 0, 7.292115e-5], sim.r_eci)
+    assert np.linalg.norm(R.T @ v_rel_z - sim.v_rel_b) > 0.1            # the ECI-z shortcut differs
     sc = sim._cfg.sc
     rcp = ffi.new("double[][3]", [[sc.plate[i].r_cp_b[j] - sc.com_b[j] for j in range(3)] for i in range(6)])
     T = ffi.new("double[3]")
