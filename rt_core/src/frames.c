@@ -213,9 +213,13 @@ void chl_earth_rot_init(chl_earth_rot_t *er, chl_jd_t utc, const chl_eop_t *eop)
 
 void chl_gcrs_to_itrs_matrix(const chl_earth_rot_t *er, chl_jd_t utc, double R_ei[3][3])
 {
-    double dt = chl_jd_diff_seconds(utc, er->epoch_utc);
     double era = eraEra00(utc.jd1, utc.jd2 + er->dut1_s / CHL_SECONDS_PER_DAY);
-    double s = sin(era), c = cos(era), C[3][3], M[3][3];
+    chl_gcrs_to_itrs_from_era(er, utc, cos(era), sin(era), R_ei);
+}
+
+void chl_gcrs_to_itrs_from_era(const chl_earth_rot_t *er, chl_jd_t utc, double c, double s, double R_ei[3][3])
+{
+    double dt = chl_jd_diff_seconds(utc, er->epoch_utc), C[3][3], M[3][3];
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             C[i][j] = er->c2i[i][j] + dt * er->c2i_rate[i][j];

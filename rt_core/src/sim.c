@@ -120,19 +120,7 @@ static void earth_rotation(chl_sim_env_t *e, double t, chl_jd_t jd, double R[3][
     double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
     double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
     double c = e->era_c0 * cd - e->era_s0 * sd, s = e->era_s0 * cd + e->era_c0 * sd;
-    double dt = chl_jd_diff_seconds(jd, e->er.epoch_utc), C[3][3], M[3][3];
-    const chl_earth_rot_t *er = &e->er;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            C[i][j] = er->c2i[i][j] + dt * er->c2i_rate[i][j];
-    for (int j = 0; j < 3; j++) {         /* M = R3(era) C */
-        M[0][j] = c * C[0][j] + s * C[1][j];
-        M[1][j] = -s * C[0][j] + c * C[1][j];
-        M[2][j] = C[2][j];
-    }
-    for (int i = 0; i < 3; i++)           /* R = W M */
-        for (int j = 0; j < 3; j++)
-            R[i][j] = er->pom[i][0] * M[0][j] + er->pom[i][1] * M[1][j] + er->pom[i][2] * M[2][j];
+    chl_gcrs_to_itrs_from_era(&e->er, jd, c, s, R);
 }
 
 /* chl_eclipse_fraction, with its commonest answer found without trigonometry: on the Sun's side of the

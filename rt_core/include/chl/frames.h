@@ -55,6 +55,10 @@ typedef struct {
 void chl_earth_rot_init(chl_earth_rot_t *er, chl_jd_t utc, const chl_eop_t *eop);
 /* r_ecef = R_ei r_eci at a UTC date near the epoch (fast: one sin/cos pair and ~60 flops). */
 void chl_gcrs_to_itrs_matrix(const chl_earth_rot_t *er, chl_jd_t utc, double R_ei[3][3]);
+/* The same with the Earth rotation angle given as its cosine and sine, for a caller that advances
+ * ERA itself (the simulation steps it from an anchor instead of calling eraEra00 every 5 ms). */
+void chl_gcrs_to_itrs_from_era(const chl_earth_rot_t *er, chl_jd_t utc, double cos_era, double sin_era,
+                               double R_ei[3][3]);
 
 /* ---- ECEF <-> geodetic WGS-84 and spherical ------------------------------------------------ */
 
