@@ -9,34 +9,20 @@ references measured in the same run (CPU time, the machine is shared):
 
 Usage: bench_env.py [PATH_TO_C_BENCH]   (default build/env/bench_env, built by `make bench`)
 """
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+from benchlib import c_figures, per_item  # noqa: E402
 N = 2000
-
-
-def c_figures(binary):
-    out = subprocess.run([str(binary), "200000"], check=True, capture_output=True, text=True).stdout
-    return {f[1]: float(f[2]) for f in (ln.split() for ln in out.splitlines()) if f and f[0] == "env_bench"}
-
-
-def per_item(fn, n, repeat=3):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best / n * 1e9
 
 
 def main(argv):
     binary = Path(argv[0]) if argv else ROOT / "build" / "env" / "bench_env"
-    c = c_figures(binary)
+    c = c_figures(binary, 200000, "env_bench")
 
     import erfa
     from astropy.utils import iers

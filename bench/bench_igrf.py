@@ -9,45 +9,31 @@ path (numpy in, loop in C through cffi) does the same points. All times are CPU 
 because the build machine is shared.
 """
 import datetime as dt
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import ppigrf
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+from benchlib import c_figures, per_item  # noqa: E402
 N = 20000
-
-
-def c_figures(binary):
-    out = subprocess.run([str(binary), "3000"], check=True, capture_output=True, text=True).stdout
-    return {f[1]: float(f[2]) for f in (ln.split() for ln in out.splitlines()) if f and f[0] == "igrf_bench"}
-
-
-def per_point(fn, n, repeat=3):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best / n * 1e9
 
 
 def main(argv):
     binary = Path(argv[0]) if argv else ROOT / "build" / "igrf" / "bench_igrf"
-    c = c_figures(binary)
+    c = c_figures(binary, 3000, "igrf_bench")
     rng = np.random.default_rng(1)
     r = rng.uniform(6671.0, 7371.0, N)
     colat = np.degrees(np.arccos(rng.uniform(-1, 1, N)))
     lon = rng.uniform(-180, 180, N)
     date = dt.datetime(2026, 4, 20)
-    ns_pp = per_point(lambda: ppigrf.igrf_gc(r, colat, lon, date), N)
+    ns_pp = per_item(lambda: ppigrf.igrf_gc(r, colat, lon, date), N)
 
     from classhil.core import igrf_geocentric
     year = 2026.3
-    ns_py = per_point(lambda: igrf_geocentric("igrf14", year, r, colat, lon), N)
+    ns_py = per_item(lambda: igrf_geocentric("igrf14", year, r, colat, lon), N)
 
     print("IGRF-14, degree 13, one evaluation (CPU time per point)")
     print(f"  C chl_igrf_eval_ecef        {c['eval_ecef']:9.1f} ns   (aim < 2000 ns)")

@@ -5,35 +5,21 @@ reference implementation), measured in the same run (CPU time; the machine is sh
 
 Usage: bench_msis.py [PATH_TO_C_BENCH]   (default build/msis/bench_msis, built by `make bench`)
 """
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+from benchlib import c_figures, per_item  # noqa: E402
 N = 20000
-
-
-def c_figures(binary):
-    out = subprocess.run([str(binary), "100000"], check=True, capture_output=True, text=True).stdout
-    return {f[1]: float(f[2]) for f in (ln.split() for ln in out.splitlines()) if f and f[0] == "msis_bench"}
-
-
-def per_item(fn, n, repeat=3):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best / n * 1e9
 
 
 def main(argv):
     import pymsis
     binary = Path(argv[0]) if argv else ROOT / "build" / "msis" / "bench_msis"
-    c = c_figures(binary)
+    c = c_figures(binary, 100000, "msis_bench")
     i = np.arange(N)
     # the C benchmark's sequence of points: latitude, longitude and UT change at every point
     dates = np.datetime64("2026-06-21T08:03:20") + (i % 1000).astype("timedelta64[s]")
