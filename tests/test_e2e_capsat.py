@@ -126,8 +126,54 @@ def test_export_csv_and_parquet(detumble, tmp_path):
     tab = pq.read_table(tmp_path / "t.parquet")
     assert tab.num_rows == len(data) and all(n in tab.column_names for n in need)
     assert np.allclose(tab.column("omega_b_x").to_numpy(), data[:, header.index("omega_b_x")])
+    # the columns are what their names say, in their units: checked against each other
+    col = lambda n: data[:, header.index(n)]                                          # noqa: E731
+    vec = lambda p: np.stack([col(f"{p}_{a}") for a in "xyz"], axis=1)                # noqa: E731
+    from scipy.spatial.transform import Rotation
+    z_eci = Rotation.from_quat(q[:, [1, 2, 3, 0]]).apply([0.0, 0.0, 1.0])              # body +Z in ECI
+    err = np.degrees(np.arccos(np.clip(np.sum(z_eci * -r / np.linalg.norm(r, axis=1)[:, None], axis=1), -1, 1)))
+    assert np.allclose(col("pointing_error_deg"), err, atol=1e-6)
+    assert np.all((np.linalg.norm(vec("v_eci"), axis=1) > 7.3e3) & (np.linalg.norm(vec("v_eci"), axis=1) < 7.9e3))
+    b = np.linalg.norm(vec("b_body"), axis=1)
+    assert np.all((b > 15e-6) & (b < 65e-6)), (b.min(), b.max())                      # tesla, LEO
+    assert np.allclose(np.degrees(np.linalg.norm(vec("omega_b"), axis=1)), col("rate_deg_s"), rtol=1e-9)
+    m, T = vec("m_cmd"), vec("torque_ctrl_b")
+    assert 0.1 < np.abs(m).max() <= 0.2 * (1 + 1e-6)        # A m^2: two 0.1 coils per axis (float32 on the wire)
+    assert np.allclose(T, np.cross(m, vec("b_body")), rtol=0, atol=0.02 * np.abs(T).max())
     assert main(["plot", str(out), "--out", str(tmp_path / "png")]) == 0
     assert len(list((tmp_path / "png").glob("*.png"))) == 8
+
+
+def test_plots_show_the_run(detumble, tmp_path, monkeypatch):
+    """Each figure draws the run's own data: the lines of every figure, captured before saving."""
+    from classhil.plot import figures
+    out, s, c = detumble
+    drawn = {}
+    save = figures._save
+
+    def capture(plt, fig, path):
+        drawn[path.stem] = [(ln.get_xdata(), ln.get_ydata(), ln.get_label()) for ln in fig.axes[0].get_lines()]
+        return save(plt, fig, path)
+
+    monkeypatch.setattr(figures, "_save", capture)
+    figures.plot_run(out, out_dir=tmp_path)
+    t = c["time_s"]
+    assert sorted(drawn) == sorted(["quaternion", "rates", "angular_momentum", "altitude", "cycle_torque",
+                                    "cycle_dipole", "pointing_error", "q_lvlh"])
+    for k in range(4):
+        assert np.array_equal(drawn["quaternion"][k][1], c[f"q_ib_{k}"])
+    assert np.array_equal(drawn["rates"][3][1], c["rate_deg_s"]) and np.allclose(drawn["rates"][0][0], t / 60)
+    assert np.array_equal(drawn["pointing_error"][0][1], c["pointing_error_deg"])
+    h, h_ref = drawn["angular_momentum"][0][1], drawn["angular_momentum"][1][1]
+    assert np.allclose(h, h_ref, rtol=0.01) and 51000 < h_ref[0] < 53000              # km^2/s, ISS-like orbit
+    assert np.all((drawn["altitude"][0][1] > 380) & (drawn["altitude"][0][1] < 440))   # km, Feb 2020 ISS
+    for name, p in (("cycle_torque", "torque_ctrl_b"), ("cycle_dipole", "m_cmd")):
+        x, y, _ = drawn[name][0]
+        assert x[0] == pytest.approx(0.0) and x[-1] == pytest.approx(7.0)              # one 7 s cycle from 399 s
+        sel = (t >= 399.0 - 1e-9) & (t <= 406.0 + 1e-9)
+        assert np.array_equal(y, c[f"{p}_x"][sel])
+    q_lb = drawn["q_lvlh"]
+    assert np.allclose(sum(np.asarray(l[1]) ** 2 for l in q_lb), 1.0, atol=1e-9)
 
 
 def test_earth_pointing_within_6_deg_in_150_min(pointing):
@@ -168,3 +214,29 @@ def test_onboard_attitude_knowledge_from_sensors_only(pointing):
     assert np.median(errs) < 1.0 and errs[ts > 30].max() < 3.0, (np.median(errs), errs[ts > 30].max())
     print(f"EKF: ready at {ts[0]:.1f} min; attitude error median {np.median(errs):.2f} deg, "
           f"max after 30 min {errs[ts > 30].max():.2f} deg")
+
+
+def test_lockstep_advances_event_by_event(detumble):
+    """The emulator's own frame log: every STEP goes to the next event of the CAPSat cycle (sensor reads,
+    coil switches, the cycle end), or to a STATE filler at most telemetry.state_period_s (1 s) later;
+    coil commands (ACTUATOR) are sent only at the coil switching times."""
+    from classhil.log.reader import iter_messages
+    out, s, c = detumble
+    events = {0.4, 0.8, 1.2, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0, 3.2, 3.4, 3.9, 4.1, 4.3, 4.5, 4.7, 4.9, 0.0}
+    coil = {2.4, 2.6, 2.8, 3.0, 3.2, 3.4, 3.9, 4.1, 4.3, 4.5, 4.7, 4.9}
+    steps, acts = [], []
+    for m in iter_messages(out / "fsw.chp", only={"STEP", "ACTUATOR"}):
+        (steps if type(m).__name__ == "STEP" else acts).append(m.time_us * 1e-6)
+    steps, acts = np.array(steps), np.array(acts)
+    assert len(steps) == len(c["time_s"]) and steps[-1] == pytest.approx(190 * 60)
+    gaps = np.diff(np.concatenate([[0.0], steps]))
+    assert np.all(gaps > 0) and gaps.max() <= 1.0 + 1e-9
+    # after the last whole cycle (no cycle is started that the run's end would cut) only fillers follow
+    whole = steps < np.floor(steps[-1] / 7.0) * 7.0 - 1e-6
+    assert np.all(np.diff(steps[~whole]) <= 1.0 + 1e-9)
+    phase = np.round(np.mod(steps[whole], 7.0), 6) % 7.0
+    is_event = np.isin(phase, sorted(events))
+    assert set(np.unique(phase[is_event])) == events                       # every event of the cycle is a STEP
+    # the rest fill the 2.1 s idle gap (4.9 s .. 7 s) so STATE frames are at most 1 s apart
+    assert set(np.unique(phase[~is_event])) <= {5.9, 6.9}
+    assert len(acts) > 1000 and set(np.unique(np.round(np.mod(acts, 7.0), 6))) <= coil

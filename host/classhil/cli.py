@@ -71,6 +71,17 @@ def parse_duration(text):
     return v
 
 
+def parse_bauds(text):
+    """'250000' or '250000,115200': the rates `classhil devices` tries on each port, in order."""
+    try:
+        rates = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        rates = []
+    if not rates or any(r <= 0 for r in rates):
+        raise argparse.ArgumentTypeError(f"--baud {text!r}: give a rate in bit/s, or several separated by commas")
+    return rates
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="classhil", description="closed-loop HIL test system for CubeSats")
     sub = p.add_subparsers(dest="command", required=True)
@@ -106,7 +117,8 @@ def build_parser():
 
     s = sub.add_parser("devices", help="list serial ports and what answers HELLO on each")
     s.add_argument("--port", action="append", help="probe only this port (repeatable)")
-    s.add_argument("--baud", type=int, default=115200)
+    s.add_argument("--baud", type=parse_bauds, default=[250000],
+                   help="baud rate, or rates tried in turn, e.g. 250000,115200 (default 250000: the Arduinos)")
     s.add_argument("--timeout", type=float, default=2.5, help="seconds to wait for a HELLO reply (an Arduino "
                    "needs ~1.5 s to boot after its port is opened)")
     s.set_defaults(func=_cmd_devices)

@@ -3,7 +3,9 @@
 Each port is opened at the given baud rate; HELLO (role controller) is sent every 0.5 s until a HELLO
 comes back or the timeout passes (an Arduino resets when its port is opened and needs ~1.5 s to boot).
 The answer is described: the peer's role, name and whether it was built from the same protocol spec;
-bytes that are not protocol frames, or silence, are reported as such.
+bytes that are not protocol frames, or silence, are reported as such. Ports are probed at 250000 baud by
+default (the Arduinos' rate, firmware/avr_common/fw_link.h); given several rates, each is tried in turn
+until a classhil HELLO comes back.
 """
 import time
 
@@ -13,7 +15,10 @@ def _ports():
     return sorted(p.device for p in list_ports.comports())
 
 
-def probe(port, baud=115200, timeout_s=2.5):
+DEFAULT_BAUD = 250000
+
+
+def probe(port, baud=DEFAULT_BAUD, timeout_s=2.5):
     """Returns a dict: port, ok (a CHP peer of our spec answered), answer (one line for people)."""
     import serial
     from classhil import protocol as P
@@ -60,5 +65,23 @@ def _describe(port, m, P):
     return {"port": port, "ok": same, "answer": text, "role": role, "name": m.node_name}
 
 
-def list_devices(ports=None, baud=115200, timeout_s=2.5):
-    return [probe(p, baud, timeout_s) for p in (ports or _ports())]
+def probe_rates(port, bauds=(DEFAULT_BAUD,), timeout_s=2.5):
+    """probe() at each rate in turn, stopping at the first classhil HELLO (or at a port that cannot be
+    opened); otherwise the answers at every rate, one after another."""
+    answers = []
+    for b in bauds:
+        r = probe(port, b, timeout_s)
+        if "role" in r or r["answer"].startswith("cannot open"):
+            if len(bauds) > 1 and "role" in r:
+                r["answer"] += f" at {b} baud"
+            return r
+        answers.append(r if len(bauds) == 1 else dict(r, answer=f"{b} baud: {r['answer']}"))
+    if len(answers) == 1:
+        return answers[0]
+    return {"port": port, "ok": False, "answer": "; ".join(a["answer"] for a in answers)}
+
+
+def list_devices(ports=None, baud=DEFAULT_BAUD, timeout_s=2.5):
+    """baud: one rate or a list of rates to try on each port."""
+    bauds = tuple(baud) if isinstance(baud, (list, tuple)) else (baud,)
+    return [probe_rates(p, bauds, timeout_s) for p in (ports or _ports())]

@@ -120,3 +120,86 @@ def test_entry_point_help():
     assert r.returncode == 0
     for cmd in ("validate", "run", "plot", "export", "devices"):
         assert re.search(rf"\b{cmd}\b", r.stdout)
+
+
+# ---------------------------------------------------------------- serial rates: the same as classrt's
+REPO = EXAMPLES_DIR.parent
+
+
+def _classrt_baud_range():
+    """The rates classrt sets (rt_core/rt/crt_serial.h): any whole rate from MIN to MAX."""
+    text = (REPO / "rt_core/rt/crt_serial.h").read_text()
+    lo = re.search(r"#define CRT_SERIAL_MIN_BAUD (\d+)", text)
+    hi = re.search(r"#define CRT_SERIAL_MAX_BAUD (\d+)", text)
+    assert lo and hi, "crt_serial.h no longer states its baud range"
+    return int(lo.group(1)), int(hi.group(1))
+
+
+def test_host_serial_rates_match_classrt():
+    from classhil.config.host_sections import SERIAL_BAUD_MAX, SERIAL_BAUD_MIN
+    assert (SERIAL_BAUD_MIN, SERIAL_BAUD_MAX) == _classrt_baud_range()
+    assert SERIAL_BAUD_MIN <= 250000 <= SERIAL_BAUD_MAX
+
+
+def _device_cfg(tmp_path, role, baud=None):
+    text = BASE + f'\n[[devices]]\nname = "link1"\nport = "/dev/ttyUSB0"\nrole = "{role}"\n'
+    if baud is not None:
+        text += f"baud = {baud}\n"
+    return _cfg(tmp_path, text)
+
+
+@pytest.mark.parametrize("baud", [300, 1199, 4000001, 250000.5, "250000"])
+def test_baud_classrt_refuses_is_refused(tmp_path, capsys, baud):
+    rc, out = _validate(capsys, _device_cfg(tmp_path, "sensor_emulator", f'"{baud}"' if isinstance(baud, str) else baud))
+    assert rc == 2 and "devices[0].baud" in out and str(baud) in out and "bit/s" in out, out
+
+
+@pytest.mark.parametrize("baud", [1200, 14400, 250000, 4000000])
+def test_baud_classrt_sets_is_accepted(tmp_path, capsys, baud):
+    rc, out = _validate(capsys, _device_cfg(tmp_path, "helmholtz", baud))
+    assert rc == 0, out
+
+
+@pytest.mark.parametrize("role,baud", [("sensor_emulator", 250000), ("helmholtz", 250000), ("fc", 115200)])
+def test_default_baud_per_role(tmp_path, role, baud):
+    from classhil.run.configure import load_run_config
+    rc = load_run_config(_device_cfg(tmp_path, role))
+    assert f"links.link1.baud = {baud}" in rc.flat and rc.values["devices"][0]["baud"] == baud
+    rc = load_run_config(_device_cfg(tmp_path, role, 57600))
+    assert "links.link1.baud = 57600" in rc.flat
+
+
+def _tle_file_cfg(tmp_path, body):
+    (tmp_path / "orbit.tle").write_text(body)
+    text = re.sub(r'tle_line1 = .*\n', "", BASE)
+    text = re.sub(r'tle_line2 = .*\n', 'tle_file = "orbit.tle"\n', text)
+    return _cfg(tmp_path, text)
+
+
+def test_tle_from_a_file(tmp_path, capsys):
+    lines = re.findall(r'tle_line\d = "(.*)"', BASE)
+    rc, out = _validate(capsys, _tle_file_cfg(tmp_path, "ISS (ZARYA)\n" + "\n".join(lines) + "\n"))
+    assert rc == 0, out
+    rc, out = _validate(capsys, _tle_file_cfg(tmp_path, lines[0] + "\n" + lines[1].replace("242.7420", "242.74X0")))
+    assert rc == 2 and "orbit.tle" in out and "line 2" in out and "column" in out, out
+    rc, out = _validate(capsys, _tle_file_cfg(tmp_path, lines[0] + "\n"))
+    assert rc == 2 and "orbit.tle" in out, out
+    (tmp_path / "orbit.tle").unlink()
+    rc, out = _validate(capsys, _cfg(tmp_path, (tmp_path / "c.toml").read_text()))
+    assert rc == 2 and "orbit.tle_file" in out and "No such file" in out, out
+
+
+def test_device_limits_match_classrt(tmp_path, capsys):
+    """classrt opens at most CRT_MAX_SERIAL links, each path shorter than its device[] buffer."""
+    from classhil.config.host_sections import MAX_DEVICES, MAX_PORT_LEN
+    text = (REPO / "rt_core/app/options.h").read_text()
+    assert f"#define CRT_MAX_SERIAL {MAX_DEVICES}" in text and f"char device[{MAX_PORT_LEN + 1}];" in text
+    rows = "".join(f'\n[[devices]]\nname = "l{i}"\nport = "/dev/ttyUSB{i}"\nrole = "sensor_emulator"\n'
+                   for i in range(MAX_DEVICES + 1))
+    rc, out = _validate(capsys, _cfg(tmp_path, BASE + rows))
+    assert rc == 2 and f"devices[{MAX_DEVICES}]" in out and f"at most {MAX_DEVICES}" in out, out
+    long = "/dev/serial/by-id/" + "x" * (MAX_PORT_LEN - 17)
+    rc, out = _validate(capsys, _cfg(tmp_path, BASE + f'\n[[devices]]\nname = "a"\nport = "{long}"\nrole = "fc"\n'))
+    assert rc == 2 and "devices[0].port" in out and f"at most {MAX_PORT_LEN}" in out, out
+    rc, out = _validate(capsys, _cfg(tmp_path, BASE + f'\n[[devices]]\nname = "a"\nport = "{long[:-1]}"\nrole = "fc"\n'))
+    assert rc == 0, out

@@ -1,5 +1,7 @@
 """`classhil devices` against pseudo-terminals playing devices: a classhil sensor emulator, one built
 from another spec, one that answers garbage, a silent one, and a port that does not exist."""
+import array
+import fcntl
 import os
 import threading
 
@@ -11,8 +13,22 @@ from classhil.devices import probe
 from classhil.paths import EXAMPLES_DIR
 
 
+TCGETS2 = 0x802C542A  # Linux: struct termios2 (c_ispeed, c_ospeed are ints 9 and 10)
+
+
+def line_speed(fd):
+    """The baud rate the port's owner set (read through the pseudo-terminal's termios2)."""
+    buf = array.array("i", [0] * 11)
+    fcntl.ioctl(fd, TCGETS2, buf)
+    return buf[10]
+
+
 class FakeDevice:
-    def __init__(self, behaviour):
+    """behaviour 'ok', 'other_spec', 'garbage', 'silent'; with baud, a device whose line runs at that
+    rate: opened at another rate it receives noise and sends noise, as a real UART would."""
+
+    def __init__(self, behaviour, baud=None):
+        self.baud = baud
         self.master, slave = os.openpty()
         self.path = os.ttyname(slave)
         self._slave = slave
@@ -28,6 +44,9 @@ class FakeDevice:
                 data = os.read(self.master, 256)
             except OSError:
                 return
+            if self.baud is not None and line_speed(self.master) != self.baud:
+                os.write(self.master, bytes([0xF0, 0x0F, 0xFF, 0x80]) * 4)
+                continue
             for m in dec.feed(data):
                 if type(m).__name__ != "HELLO":
                     continue
@@ -48,7 +67,7 @@ class FakeDevice:
 
 @pytest.fixture
 def device(request):
-    d = FakeDevice(request.param)
+    d = FakeDevice(*request.param) if isinstance(request.param, tuple) else FakeDevice(request.param)
     yield d
     d.close()
 
@@ -59,6 +78,28 @@ def test_classhil_device_answers(device, capsys):
     assert r["ok"] and r["role"] == "sensor_emulator" and r["name"] == "arduino_mag"
     assert main(["devices", "--port", device.path, "--timeout", "2"]) == 0
     assert "sensor_emulator 'arduino_mag'" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("device", [("ok", 250000)], indirect=True)
+def test_devices_probes_at_250000_baud_by_default(device, capsys):
+    assert main(["devices", "--port", device.path, "--timeout", "1.5"]) == 0
+    assert "sensor_emulator 'arduino_mag'" in capsys.readouterr().out
+    assert main(["devices", "--port", device.path, "--baud", "115200", "--timeout", "1"]) == 1
+    assert "not with a classhil HELLO" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("device", [("ok", 115200)], indirect=True)
+def test_devices_tries_a_list_of_rates(device, capsys):
+    assert main(["devices", "--port", device.path, "--timeout", "1"]) == 1
+    assert "at 250000 baud" in capsys.readouterr().out
+    assert main(["devices", "--port", device.path, "--baud", "250000,115200", "--timeout", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "sensor_emulator 'arduino_mag'" in out and "at 115200 baud" in out
+
+
+def test_devices_refuses_a_bad_rate_list():
+    with pytest.raises(SystemExit):
+        main(["devices", "--baud", "fast"])
 
 
 @pytest.mark.parametrize("device", ["other_spec"], indirect=True)

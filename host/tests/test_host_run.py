@@ -2,6 +2,7 @@
 Ctrl-C stops classrt and keeps everything, and no classrt process is left behind."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -151,3 +152,40 @@ def test_emulator_against_classrt_in_real_time(tmp_path):
     assert len(on) > 10 and on.min() >= 2.4 - 1e-9 and on.max() <= 4.9 + 0.1 + 1e-9
     assert np.all(m[t < 2.4 - 1e-9] == 0)
     print(f"real time: {s['steps']} steps, {s['deadline_misses']} deadline misses, coils on {on.min():.2f}-{on.max():.2f} s")
+
+
+def test_run_shows_progress_key_figures_and_the_real_time_factor(tmp_path):
+    """What `make run` prints: progress with live key figures (one line per tenth when not on a terminal),
+    then the real-time factor and the summary; --duration overrides the configuration's 190 min."""
+    out = tmp_path / "shown"
+    cfg = tmp_path / "shown.toml"          # a short run: refresh the progress often enough to see every tenth
+    cfg.write_text((EXAMPLES_DIR / "capsat_detumble.toml").read_text() + "\n[telemetry]\nprogress_period_s = 0.05\n")
+    r = subprocess.run([sys.executable, "-m", "classhil.cli", "run", str(cfg), "--lockstep", "--target", "local",
+                        "--duration", "15min", "--out", str(out), "--no-plots"],
+                       cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = r.stdout + r.stderr
+    bars = [ln for ln in text.splitlines() if ln.startswith("[") and "|w|" in ln]
+    assert len(bars) >= 5, text
+    assert all("antenna-nadir" in ln and "mode bdot" in ln and "real time" in ln for ln in bars), bars
+    m = re.search(r"simulated 15\.0 min in [\d.]+ s wall: real-time factor x([\d.]+); 18000 steps, 0 deadline misses", text)
+    assert m and float(m.group(1)) > 1.0, text
+    s = json.loads((out / "summary.json").read_text())
+    assert s["duration_s"] == pytest.approx(900.0) and s["steps"] == 18000
+
+
+def test_logging_and_telemetry_sections(tmp_path):
+    """[logging] out_dir / plots / export and [telemetry] state_period_s drive the run."""
+    from classhil.run.runner import run
+    out = tmp_path / "from_config"
+    cfg = tmp_path / "logged.toml"
+    cfg.write_text((EXAMPLES_DIR / "capsat_detumble.toml").read_text()
+                   + f'\n[logging]\nout_dir = "{out}"\nplots = false\nexport = "parquet"\n'
+                   + "\n[telemetry]\nstate_period_s = 0.5\n")
+    s = run(cfg, duration_s=60.0, quiet=True)
+    assert (out / "summary.json").exists() and (out / "telemetry.parquet").exists() and not (out / "plots").exists()
+    cols, _ = read_states(out)
+    gaps = np.diff(np.concatenate([[0.0], cols["time_s"]]))
+    assert gaps.max() == pytest.approx(0.5) and s["states"] == len(cols["time_s"]) and cols["time_s"][-1] == 60.0
+    import pyarrow.parquet as pq
+    assert pq.read_table(out / "telemetry.parquet").num_rows == len(cols["time_s"])

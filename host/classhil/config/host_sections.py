@@ -13,6 +13,20 @@ from .schema import ConfigError, Field, Section, register_section
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,22}$")
 ROLES = ["sensor_emulator", "helmholtz", "fc"]
+# The rates classrt can set on a serial port (rt_core/rt/crt_serial.h: the Linux B<rate> constants, and any
+# other whole rate in this range through termios2/BOTHER); a rate classrt would refuse is refused here.
+SERIAL_BAUD_MIN, SERIAL_BAUD_MAX = 1200, 4_000_000
+# classrt's limits on its serial links (rt_core/app/options.h: CRT_MAX_SERIAL, char device[128])
+MAX_DEVICES, MAX_PORT_LEN = 6, 127
+# The Arduinos (sensor emulators, Helmholtz driver) run their line at 250 kbaud, exact at 16 MHz
+# (firmware/avr_common/fw_link.h); a flight computer's UART is most often at 115200.
+DEFAULT_BAUD = {"sensor_emulator": 250000, "helmholtz": 250000, "fc": 115200}
+
+
+def device_baud(row):
+    """The baud rate of one [[devices]] row: the one given, or the default of its role."""
+    return DEFAULT_BAUD[row["role"]] if row["baud"] is None else row["baud"]
+
 
 FSW = register_section(Section("fsw", [
     Field("kind", "str", "", "none", ["emulator", "external", "none"],
@@ -49,6 +63,9 @@ FSW = register_section(Section("fsw", [
 
 def _emit_devices(rows, ctx):
     out, seen = [], set()
+    if len(rows) > MAX_DEVICES:
+        raise ConfigError(f"devices[{MAX_DEVICES}]", f"classrt opens at most {MAX_DEVICES} serial links "
+                          f"(the configuration has {len(rows)} [[devices]])")
     for i, r in enumerate(rows):
         key = f"devices[{i}]"
         if not _NAME.match(r["name"]):
@@ -57,8 +74,10 @@ def _emit_devices(rows, ctx):
         if r["name"] in seen:
             raise ConfigError(key + ".name", f"{r['name']!r} is used twice")
         seen.add(r["name"])
-        if any(c in r["port"] for c in ' "\\\n') or not r["port"]:
-            raise ConfigError(key + ".port", f"got {r['port']!r} (a device path such as /dev/ttyUSB0)")
+        if any(c in r["port"] for c in ' "\\\n') or not r["port"] or len(r["port"].encode()) > MAX_PORT_LEN:
+            raise ConfigError(key + ".port", f"got {r['port']!r} (a device path such as /dev/ttyUSB0, at most "
+                              f"{MAX_PORT_LEN} bytes)")
+        r["baud"] = device_baud(r)  # resolved in place: the host probes the port at this rate
         p = f"links.{r['name']}."
         out += [(p + "device", r["port"]), (p + "baud", r["baud"]), (p + "role", r["role"])]
     return out
@@ -67,7 +86,8 @@ def _emit_devices(rows, ctx):
 DEVICES = register_section(Section("devices", [
     Field("name", "str", "", doc="link name (also used by fsw.port)"),
     Field("port", "str", "path", doc="serial device, e.g. /dev/ttyUSB0 or /dev/serial/by-id/..."),
-    Field("baud", "int", "bit/s", 115200, (300, 4_000_000)),
+    Field("baud", "int", "bit/s", None, (SERIAL_BAUD_MIN, SERIAL_BAUD_MAX),
+          doc="default 250000 for sensor_emulator and helmholtz (the Arduinos), 115200 for fc"),
     Field("role", "str", "", allowed=ROLES),
 ], emit=_emit_devices, array=True, order=210, doc="serial links of classrt ([[devices]], one table per port)"))
 
