@@ -1,7 +1,9 @@
 # firmware_sim: the simavr harness (firmware/sim/harness) that runs the real firmware ELFs for
 # firmware/tests/test_fw_sim_*.py, and its own tiny Arduino Wire test firmware (firmware/sim/testfw).
 #   make firmware-sim-harness   build/firmware_sim/classhil_sim + testfw.elf + the three sketch ELFs
-FWSIM_BUILD := $(BUILD)/firmware_sim
+# relative to the repository root like FW_BUILD, so that the tests' `make build/firmware_sim/classhil_sim`
+# names this very rule (an absolute path would be a different target: a stale harness never rebuilt)
+FWSIM_BUILD := build/firmware_sim
 FWSIM_BIN := $(FWSIM_BUILD)/classhil_sim
 FWSIM_SRC := $(wildcard firmware/sim/harness/*.c)
 FWSIM_HDR := $(wildcard firmware/sim/harness/*.h)
@@ -33,6 +35,6 @@ $(FWSIM_BUILD)/testfw.elf: $(FWSIM_TESTFW_SRC) mk/firmware_sim.mk
 	avr-gcc -mmcu=atmega328p -Os -Wl,--gc-sections -o $@ $$objs
 
 .PHONY: firmware-sim-harness
-firmware-sim-harness: $(FWSIM_BIN) $(FWSIM_BUILD)/testfw.elf $(addprefix $(BUILD)/firmware/,arduino_mag.elf arduino_gyro.elf helmholtz.elf)
+firmware-sim-harness: $(FWSIM_BIN) $(FWSIM_BUILD)/testfw.elf $(addprefix $(FW_BUILD)/,arduino_mag.elf arduino_gyro.elf helmholtz.elf)
 
 TEST_TARGETS += firmware-sim-harness

@@ -72,6 +72,9 @@ def test_read_write_registers(fw, gyro):
     assert bus.read(0x32 | AI, 7) == list(range(1, 8))
     bus.write(C5, [0x80 | 0x10])  # BOOT self-clears
     assert bus.read1(C5) == 0x10
+    # bit 7 of IG_THS_YH and IG_THS_ZH is unused, reads 0 (ST l3gd20h_reg.h: not_used_01); IG_THS_XH bit 7 is DCRM
+    bus.write(0x32 | AI, [0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF])
+    assert bus.read(0x32 | AI, 6) == [0xFF, 0xFF, 0x7F, 0xFF, 0x7F, 0xFF]
 
 
 @pytest.mark.parametrize("fs,mdps", [(0, 8.75), (1, 17.5), (2, 70.0), (3, 70.0)])

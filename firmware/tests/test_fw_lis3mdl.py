@@ -70,6 +70,10 @@ def test_ctrl_writable_bits(fw, mag):
     _, bus = mag
     bus.write(R1 | AI, [0xFF, 0x6F & ~0x04, 0xFF, 0xFF, 0xFF])  # no SOFT_RST in this burst
     assert bus.read(R1 | AI, 5) == [0xFF, 0x60, 0x27, 0x0E, 0xC0]
+    bus.write(0x30, [0xFF])  # INT_CFG: XIEN YIEN ZIEN 0 1 IEA LIR IEN (bit 4 reads 0, bit 3 reads 1)
+    assert bus.read1(0x30) == 0xEF
+    bus.write(0x30, [0x00])
+    assert bus.read1(0x30) == 0x08
 
 
 def test_without_autoincrement_every_byte_hits_one_register(fw, mag):

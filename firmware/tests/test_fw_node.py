@@ -172,3 +172,42 @@ def test_a_frame_of_the_wrong_length_is_rejected(fw, node):
     res = [lib.fw_node_rx(n, b, 0, ffi.NULL) for b in short]
     assert res[-1] == lib.FW_NODE_REJECTED
     assert sum(lib.fw_node_rejected(n, r) for r in range(1, 7)) == 1
+
+
+def test_every_fault_kind_over_protocol(fw, node):
+    """Bias step, noise increase and dropout (stuck: above) as FAULT frames through the node, each in
+    its window [start, start + duration) of sample times, then cleared by a clear FAULT."""
+    import numpy as np
+    ffi, lib = fw
+    d, n, bus = node
+    sd = 2e-3 * GAUSS  # 13.7 LSB at 4 gauss
+    assert feed(fw, n, encode_frame(config_msg(noise_sd=[sd, sd, sd], seed=77))) == lib.FW_NODE_CONFIG
+    feed(fw, n, encode_frame(TRUTH(sensor_id=3, kind=MAG, value=[0.5 * GAUSS, 0.0, 0.0],
+                                   sample_time_us=0, seq=1, time_us=0)))
+    P = 12_500
+    frames = [FAULT(sensor_id=3, kind=2, axis_mask=0b001, value=[0.25 * GAUSS, 0.0, 0.0], factor=1.0,
+                    start_us=100 * P, duration_us=100 * P, seq=2, time_us=0),      # bias step, samples 100..199
+              FAULT(sensor_id=3, kind=3, axis_mask=0b100, value=[0.0] * 3, factor=10.0,
+                    start_us=200 * P, duration_us=100 * P, seq=3, time_us=0),      # noise x10 on z, 200..299
+              FAULT(sensor_id=255, kind=4, axis_mask=0b111, value=[0.0] * 3, factor=1.0,
+                    start_us=300 * P, duration_us=10 * P, seq=4, time_us=0)]       # dropout, 300..309
+    for f in frames:
+        assert feed(fw, n, encode_frame(f)) == lib.FW_NODE_FAULT
+    rows, new = [], []
+    for k in range(400):
+        lib.fw_lis3mdl_tick(d, k * P)
+        new.append(bool(bus.read1(0x27) & 0x08))
+        rows.append(xyz(bus))
+    x = np.array(rows, dtype=float)
+    lsb_sd = sd / (GAUSS / 6842)
+    se = 4 * lsb_sd / np.sqrt(100)
+    assert abs(x[:100, 0].mean() - 3421) < se and abs(x[100:200, 0].mean() - 3421 * 1.5) < se  # +0.25 G
+    assert abs(x[200:300, 0].mean() - 3421) < se
+    r = x[200:300, 2].std(ddof=1) / x[:200, 2].std(ddof=1)
+    assert 10 * 0.7 < r < 10 / 0.7, r                                  # chi-square band, ~100 dof each
+    assert np.all(x[300:310] == x[299])                                 # dropout: the last sample held
+    assert abs(x[310:, 2].std(ddof=1) / lsb_sd - 1) < 0.3               # nominal noise after the windows
+    assert not any(new[300:310]) and all(new[310:400]) and all(new[:300])  # dropout: no new data
+    clear = FAULT(sensor_id=3, kind=0, axis_mask=0, value=[0.0] * 3, factor=1.0, start_us=0, duration_us=0,
+                  seq=5, time_us=0)
+    assert feed(fw, n, encode_frame(clear)) == lib.FW_NODE_FAULT

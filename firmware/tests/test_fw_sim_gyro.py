@@ -32,10 +32,10 @@ def sim():
         yield s
 
 
-def configure(sim, noise=(0.0, 0.0, 0.0), seed=7):
+def configure(sim, noise=(0.0, 0.0, 0.0), seed=7, latency_us=0):
     send_frames(sim, SENSOR_CONFIG(sensor_id=SENSOR_ID, kind=GYRO, bias=[0.0] * 3, scale=[0.0] * 3,
                                    misalignment=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], noise_sd=list(noise),
-                                   full_scale=math.radians(2000), odr_hz=0.0, latency_us=0, seed=seed,
+                                   full_scale=math.radians(2000), odr_hz=0.0, latency_us=latency_us, seed=seed,
                                    i2c_address=ADDR_HIGH))
 
 
@@ -152,3 +152,40 @@ def test_block_data_update(sim, bdu):
     sim.run_us(2 * P100)
     assert read_xyz(sim)[0][0] == b
     sim.write_reg(ADDR_HIGH, CTRL4, 0x00)
+
+
+@pytest.mark.parametrize("latency_us", [0, 35_000])
+def test_latency_delivers_a_rate_step_late(sim, latency_us):
+    """A rate step sent at t_b is sampled at the next 100 Hz instant t_k = ceil(t_b / P) P and is
+    readable at t_k + latency, not before (sensor_model timing). 35 ms is off the sample grid: the
+    sample of t_k becomes readable 5 ms after the instant t_k + 30 ms, not at a sample instant."""
+    configure(sim, latency_us=latency_us)
+    sim.write_reg(ADDR_HIGH, CTRL4, 0x80)                     # BDU: each axis whole
+    sim.write_reg(ADDR_HIGH, CTRL1, 0x0F)                     # 100 Hz, 245 dps
+    lsb = math.radians(8.75e-3)
+    w1, w2 = np.radians([10.0, -20.0, 30.0]), np.radians([-40.0, 50.0, -60.0])
+    want1 = [round_away(v / lsb) for v in w1]
+    want2 = [round_away(v / lsb) for v in w2]
+    send_truth(sim, SENSOR_ID, GYRO, w1)
+    sim.run_us(latency_us + 3 * P100)
+    assert list(read_xyz(sim)[0]) == want1
+    tb = send_truth(sim, SENSOR_ID, GYRO, w2)
+    t_ready = math.ceil(tb / P100) * P100 + latency_us
+    prev_start = sim.t_us
+    while True:
+        t0 = sim.t_us
+        xyz, _ = read_xyz(sim)
+        if list(xyz) == want2:
+            break
+        # a burst may straddle the update: each axis old or new (BDU keeps each axis whole)
+        assert all(v in (a, b) for v, a, b in zip(xyz, want1, want2)), (list(xyz), want1, want2)
+        prev_start = t0
+        sim.run_us(200)
+        assert sim.t_us < t_ready + 20_000, "the step never arrived"
+    seen_end = sim.t_us
+    print(f"\nL3GD20H latency {latency_us} us: step at {tb:.0f} us, due {t_ready:.0f} us, "
+          f"first seen by the burst {prev_start:.0f}..{seen_end:.0f} us")
+    # never before it is due; seen by the first burst that starts after it is due (+ ~0.3 ms of
+    # publication delay, a 0.2 ms pause and a ~1 ms burst). One sample off would be 10 ms off.
+    assert seen_end >= t_ready
+    assert prev_start <= t_ready + 1500

@@ -204,3 +204,88 @@ def test_setpoint_beyond_the_current_limit_is_clipped(sim):
     hold_setpoint(sim, B_SET, 200_000)
     status = [m for m in received(sim, dec) if isinstance(m, HELMHOLTZ_STATUS)]
     assert status[-1].fault_flags & 0x08 == 0
+
+
+CAL_ADDR, CAL_SIZE = 16, 109          # the sketch's EEPROM record (helmholtz/README.md)
+
+
+def test_a_corrupted_eeprom_record_is_detected_and_the_defaults_used(sim):
+    """The calibration record in EEPROM carries a CRC-16: one flipped bit in a stored K makes the sketch
+    boot with the default calibration (K = 1e-4 T/A diagonal, no offset) instead of a wrong field map;
+    so does a record half written when the power went (reset during the background EEPROM write)."""
+    from classhil.protocol import HELMHOLTZ_CAL
+    K = np.array([[1.6e-4, 0.0, 0.1e-4], [0.0, 0.8e-4, 0.0], [0.0, 0.2e-4, 1.25e-4]])
+    b = np.array([1.2e-4, 0.3e-4, -1.0e-4])
+    i_cal, i_default = np.linalg.solve(K, b), b / 1e-4
+    assert np.abs(i_cal - i_default).max() > 0.3         # the two maps are told apart by far
+    send_frames(sim, HELMHOLTZ_CAL(K=list(K.ravel()), B_offset=[0.0] * 3))
+    hold_setpoint(sim, b, 450_000)   # record written, one byte per loop pass (on the chip ~3.4 ms each)
+    rec = sim.eeprom(CAL_ADDR, CAL_SIZE)
+    assert rec[:2] == bytes([0x43, 0x48])               # magic "HC", little-endian
+    sim.reset()                                         # the intact record is used after a reset
+    sim.run_us(20_000)
+    hold_setpoint(sim, b, 200_000)
+    assert np.allclose(sim.coils()[0], i_cal, atol=3 * ADC_A)
+    try:
+        # one exponent bit of K[0] (record bytes 3..6, little-endian float): K[0] 4x off but still a
+        # valid calibration, so only the CRC can tell
+        sim.eeprom_write(CAL_ADDR + 6, bytes([rec[6] ^ 0x01]))
+        sim.reset()
+        sim.run_us(20_000)
+        hold_setpoint(sim, b, 200_000)
+        i, _ = sim.coils()
+        print(f"\nHelmholtz EEPROM: intact record -> {np.round(i_cal, 3)} A, one bit flipped -> "
+              f"{np.round(i, 3)} A (defaults {i_default} A)")
+        assert np.allclose(i, i_default, atol=3 * ADC_A), (i, i_default)
+        # a power loss in the middle of writing a new record: still the defaults, never half of each
+        sim.eeprom_write(CAL_ADDR, rec)
+        send_frames(sim, HELMHOLTZ_CAL(K=[2e-4, 0, 0, 0, 2e-4, 0, 0, 0, 2e-4], B_offset=[0.0] * 3))
+        for _ in range(200):                            # reset once the new K is partly programmed
+            part = sim.eeprom(CAL_ADDR, CAL_SIZE)
+            if part[3:15] != rec[3:15]:
+                break
+            sim.run_us(100)
+        assert part != rec and part[-2:] == rec[-2:], "the write should be under way"
+        sim.reset()
+        sim.run_us(20_000)
+        hold_setpoint(sim, b, 200_000)
+        assert np.allclose(sim.coils()[0], i_default, atol=3 * ADC_A)
+    finally:
+        sim.eeprom_write(CAL_ADDR, b"\xff" * CAL_SIZE)  # an erased chip: defaults for the other tests
+        sim.reset()
+        sim.run_us(20_000)
+
+
+def test_overcurrent_switches_the_coil_off_and_is_reported(sim):
+    """A reversed direction wire on the x bridge turns the PI loop's push into a runaway current
+    (towards -V/R = -3 A); past 1.25 i_max = 2.5 A the sketch switches that coil off and reports
+    overcurrent in HELMHOLTZ_STATUS, the other coils keep their currents; it stays off until the
+    next setpoint."""
+    dec = FrameDecoder()
+    hold_setpoint(sim, B_SET, 150_000)
+    sim.coil(0, pwm="D9", dir="D7", dir_invert=0, adc=0, r=R, l=L, v=V, mv_per_a=500, zero_mv=2500)
+    try:
+        send_frames(sim, HELMHOLTZ_SETPOINT(B=B_SET))
+        received(sim, dec)
+        trace = sim.coil_trace(250, 160)                # 40 ms, inside the 50 ms watchdog
+        cur = np.array([c for _, c in trace])
+        t = np.array([tt for tt, _ in trace])
+        peak = np.abs(cur[:, 0]).max()
+        k_trip = int(np.argmax(np.abs(cur[:, 0]) > 2.5))
+        print(f"\nHelmholtz overcurrent: x peaked at {peak:.3f} A, above 2.5 A at "
+              f"{(t[k_trip] - t[0]) / 1000:.2f} ms, off from then on")
+        # tripped within 1.5 control periods of crossing 2.5 A: from there the R-L coil climbs towards
+        # V/R = 3 A by (3 - 2.5)(1 - exp(-t R/L)); an untripped coil would settle at 3 A
+        assert 2.5 < peak < 2.5 + (V / R - 2.5) * (1 - np.exp(-1.5e-3 * R / L)) + 2 * ADC_A, peak
+        assert np.all(np.abs(cur[-60:, 0]) < 0.01)      # the last 15 ms: x off and decayed
+        assert np.allclose(cur[-1, 1:], I_WANT[1:], atol=3 * ADC_A)   # y and z unaffected
+        i, duty = sim.coils()
+        assert duty[0] == 0.0 and duty[2] != 0.0
+        status = [m for m in received(sim, dec) if isinstance(m, HELMHOLTZ_STATUS)]
+        assert status and status[-1].fault_flags & 0x01, [m.fault_flags for m in status]
+    finally:
+        sim.coil(0, pwm="D9", dir="D7", dir_invert=1, adc=0, r=R, l=L, v=V, mv_per_a=500, zero_mv=2500)
+    hold_setpoint(sim, B_SET, 150_000)                  # wired right again: the next setpoints re-arm it
+    assert np.allclose(sim.coils()[0], I_WANT, atol=3 * ADC_A)
+    status = [m for m in received(sim, dec) if isinstance(m, HELMHOLTZ_STATUS)]
+    assert status[-1].fault_flags & 0x01 == 0

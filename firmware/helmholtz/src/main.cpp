@@ -27,7 +27,7 @@ extern "C" {
 
 static const uint8_t pin_pwm[3] = {9, 10, 3};    /* OC1A, OC1B, OC2B: 31.4 kHz phase-correct PWM */
 static const uint8_t pin_dir[3] = {7, 8, 4};
-static const uint8_t pin_sense[3] = {A0, A1, A2};
+/* current sensors on A0, A1, A2 and the supply divider on A3: ADC channels 0..3 (adc_value) */
 
 static fw_hh_t hh;
 static chp_decoder_t dec;
@@ -62,6 +62,38 @@ static void eeprom_service(void)
     uint8_t i = (uint8_t)(sizeof cal_stage - cal_pending);
     eeprom_update_byte((uint8_t *)(uintptr_t)(CAL_EEPROM_ADDR + i), cal_stage[i]);
     cal_pending--;
+}
+
+/* The ADC runs in the background: each conversion-complete interrupt stores its channel and starts
+ * the next (A0, A1, A2, A3 in turn, 104 us each at the core's 125 kHz ADC clock), so the 1 kHz loop
+ * takes currents at most ~0.42 ms old instead of blocking 3 x 0.11 ms in analogRead each period;
+ * that CPU time goes to the serial input (back-to-back setpoints were at the edge of capacity). */
+static volatile uint16_t adc_value[4];
+static volatile uint8_t adc_ch;
+
+ISR(ADC_vect)
+{
+    uint8_t lo = ADCL;  /* ADCL first: it latches ADCH */
+    uint8_t hi = ADCH;
+    adc_value[adc_ch] = (uint16_t)((uint16_t)hi << 8 | lo);
+    adc_ch = (uint8_t)((adc_ch + 1u) & 3u);
+    ADMUX = (uint8_t)(_BV(REFS0) | adc_ch);  /* AVcc reference (analogRead's DEFAULT) */
+    ADCSRA |= _BV(ADSC);
+}
+
+static void adc_begin(void)
+{
+    ADMUX = _BV(REFS0);
+    ADCSRA = (uint8_t)(_BV(ADEN) | _BV(ADIE) | _BV(ADSC) | 7u);  /* prescaler 128, as the core's */
+}
+
+static uint16_t adc_get(uint8_t ch)
+{
+    uint8_t sreg = SREG;
+    cli();
+    uint16_t v = adc_value[ch];
+    SREG = sreg;
+    return v;
 }
 
 static void send(int n)
@@ -109,12 +141,13 @@ static uint8_t have_pending;
 static void on_frame(const chp_frame_t *f)
 {
     if (f->id == CHP_HELMHOLTZ_SETPOINT_ID) {
-        chp_helmholtz_setpoint_decode(f, &pending);
+        /* the decoder checks id and length before it writes (chp_msgs.h): a bad frame leaves pending */
+        if (chp_helmholtz_setpoint_decode(f, &pending) != CHP_OK) return;
         pending_us = micros();
         have_pending = 1;
     } else if (f->id == CHP_HELMHOLTZ_CAL_ID) {
         chp_helmholtz_cal_t m;
-        chp_helmholtz_cal_decode(f, &m);
+        if (chp_helmholtz_cal_decode(f, &m) != CHP_OK) return;
         if (fw_hh_set_field_cal(&hh, m.K, m.B_offset) == FW_HH_OK) fw_hh_cal_save(&storage, CAL_EEPROM_ADDR, &hh.cal);
     } else if (f->id == CHP_HELLO_ID) {
         send_hello();
@@ -147,6 +180,8 @@ void setup()
     if (fw_hh_cal_load(&storage, CAL_EEPROM_ADDR, &cal) != FW_HH_OK) fw_hh_cal_default(&cal);
     fw_hh_init(&hh, &cal);
     chp_decoder_init(&dec);
+    adc_begin();
+    delay(2);  /* a full round of conversions before the first control period reads them */
     last_loop_us = micros();
     send_hello();
 }
@@ -171,15 +206,14 @@ void loop()
             fw_hh_setpoint(&hh, pending.B, pending_us);
         }
         uint16_t adc[3];
-        for (uint8_t i = 0; i < 3; i++) adc[i] = (uint16_t)analogRead(pin_sense[i]);
+        for (uint8_t i = 0; i < 3; i++) adc[i] = adc_get(i);  /* A0..A2 */
         fw_hh_set_driver_fault(&hh, digitalRead(PIN_DRIVER_FAULT) == LOW);
         fw_hh_step(&hh, adc, now, LOOP_US * 1e-6f);
         drive();
     }
     if ((uint32_t)(now - last_status_us) >= STATUS_US) {
         last_status_us = now;
-        /* the supply is slow: one 0.11 ms conversion per status frame, not per control period */
-        float v = (float)analogRead(PIN_SUPPLY) * (5.0f / 1024.0f) * SUPPLY_DIVIDER;
+        float v = (float)adc_get(3) * (5.0f / 1024.0f) * SUPPLY_DIVIDER;  /* A3 (PIN_SUPPLY) */
         fw_hh_set_supply(&hh, v, SUPPLY_MIN_V);
         send_status();
     }

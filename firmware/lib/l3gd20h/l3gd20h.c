@@ -74,6 +74,8 @@ static void write_reg(fw_regmap_t *rm, uint8_t a, uint8_t v)
         rm->regs[a] = v & (uint8_t)~CTRL5_BOOT;  /* BOOT self-clears: no trimming to reload */
     } else if (a == FW_L3GD20H_LOW_ODR) {
         rm->regs[a] = v & 0x2Du;  /* DRDY_HL, I2C_dis, Low_ODR; bits 1, 4, 6, 7 are 0 */
+    } else if (a == 0x34u || a == 0x36u) {  /* IG_THS_YH, IG_THS_ZH */
+        rm->regs[a] = v & 0x7Fu;  /* bit 7 is 0 (IG_THS_XH's bit 7 is DCRM) */
     } else {
         rm->regs[a] = v;
     }

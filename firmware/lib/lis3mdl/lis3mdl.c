@@ -86,7 +86,7 @@ static void write_reg(fw_regmap_t *rm, uint8_t a, uint8_t v)
         break;
     case FW_LIS3MDL_CTRL_REG4: rm->regs[a] = v & 0x0Eu; break;
     case FW_LIS3MDL_CTRL_REG5: rm->regs[a] = v & 0xC0u; break;
-    case FW_LIS3MDL_INT_CFG: rm->regs[a] = (uint8_t)(v | 0x08u); break;  /* bit 3 reads 1 */
+    case FW_LIS3MDL_INT_CFG: rm->regs[a] = (uint8_t)((v & 0xE7u) | 0x08u); break;  /* bit 4 is 0, bit 3 is 1 */
     case FW_LIS3MDL_INT_THS_H: rm->regs[a] = v & 0x7Fu; break;
     default: rm->regs[a] = v; break;
     }

@@ -8,6 +8,7 @@
 
 #include "hil_sim.h"
 
+#include <simavr/avr_eeprom.h>
 #include <simavr/avr_uart.h>
 
 #define MAX_ARGS 16
@@ -398,13 +399,43 @@ static int cmd_peek(hs_t *h, const args_t *a)
     return HS_CMD_OK;
 }
 
+/* eeprom ADDR N: N bytes of the chip's EEPROM (what the firmware has programmed so far) */
+static int cmd_eeprom(hs_t *h, const args_t *a)
+{
+    static uint8_t buf[1024];
+    long addr, n;
+    if (a->argc != 3 || parse_long(a->argv[1], 0, 1023, &addr) || parse_long(a->argv[2], 1, 1024 - addr, &n))
+        return fail(a, "%s", "needs <address 0..1023> <count>");
+    avr_eeprom_desc_t d = {buf, (uint16_t)addr, (uint32_t)n};
+    avr_ioctl(h->avr, AVR_IOCTL_EEPROM_GET, &d);  /* simavr 1.6 answers -1 even when it copied */
+    fputs("ok ", a->out);
+    put_hex(a->out, buf, (size_t)n);
+    fputc('\n', a->out);
+    return HS_CMD_OK;
+}
+
+/* eeprom_write ADDR HEX: stores bytes in the EEPROM from outside (a corrupted record, a fresh chip) */
+static int cmd_eeprom_write(hs_t *h, const args_t *a)
+{
+    static uint8_t buf[1024];
+    long addr;
+    int n;
+    if (a->argc != 3 || parse_long(a->argv[1], 0, 1023, &addr) || (n = parse_hex(a->argv[2], buf, 1024)) <= 0 ||
+        addr + n > 1024)
+        return fail(a, "%s", "needs <address 0..1023> <hex bytes within the 1024-byte EEPROM>");
+    avr_eeprom_desc_t d = {buf, (uint16_t)addr, (uint32_t)n};
+    avr_ioctl(h->avr, AVR_IOCTL_EEPROM_SET, &d);  /* bounds checked above; its answer is -1 either way */
+    fprintf(a->out, "ok n=%d\n", n);
+    return HS_CMD_OK;
+}
+
 typedef struct {
     const char *name;
     int (*fn)(hs_t *, const args_t *);
 } cmd_t;
 
 static const cmd_t cmds[] = {
-    {"run_us", cmd_run_us}, {"time", cmd_time}, {"reset", cmd_reset}, {"peek", cmd_peek}, {"uart_send", cmd_uart_send}, {"uart_recv", cmd_uart_recv},
+    {"run_us", cmd_run_us}, {"time", cmd_time}, {"reset", cmd_reset}, {"peek", cmd_peek}, {"eeprom", cmd_eeprom}, {"eeprom_write", cmd_eeprom_write}, {"uart_send", cmd_uart_send}, {"uart_recv", cmd_uart_recv},
     {"uart_wait", cmd_uart_wait}, {"uart_drain", cmd_uart_drain}, {"i2c_speed", cmd_i2c_speed},
     {"i2c_write", cmd_i2c_write}, {"i2c_read", cmd_i2c_read}, {"twi_stats", cmd_twi_stats}, {"adc", cmd_adc},
     {"pin", cmd_pin}, {"pin_in", cmd_pin_in}, {"pwm", cmd_pwm}, {"coil", cmd_coil}, {"coils", cmd_coils}, {"coil_trace", cmd_coil_trace},

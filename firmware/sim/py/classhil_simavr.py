@@ -235,5 +235,17 @@ def _peek(self, addr: int, n: int = 1) -> bytes:
     return bytes.fromhex(self.cmd(f"peek {addr} {n}")[0])
 
 
+def _eeprom(self, addr: int, n: int) -> bytes:
+    """n bytes of the chip's EEPROM from addr (what the firmware has programmed so far)."""
+    return bytes.fromhex(self.cmd(f"eeprom {addr} {n}")[0])
+
+
+def _eeprom_write(self, addr: int, data: bytes) -> None:
+    """Stores bytes in the chip's EEPROM from outside (to corrupt a record, or erase it with 0xFF)."""
+    self.cmd(f"eeprom_write {addr} {bytes(data).hex()}")
+
+
 FirmwareSim.reset = _reset
 FirmwareSim.peek = _peek
+FirmwareSim.eeprom = _eeprom
+FirmwareSim.eeprom_write = _eeprom_write
