@@ -13,7 +13,7 @@
 #define MAX_VALUES (3 * CHL_MAX_PLATES)
 
 typedef enum { K_DBL, K_INT, K_U32, K_BOOL, K_STR, K_CHAR, K_ATM, K_VEC, K_GROUP, K_FLT, K_FVEC, K_I32V, K_U64 } kind_t;
-typedef enum { G_NONE, G_PLATES, G_COILS, G_WHEELS, G_EXT, G_COUNT } group_t;
+typedef enum { G_NONE, G_PLATES, G_COILS, G_WHEELS, G_EXT, G_MAG_FAULTS, G_GYRO_FAULTS, G_COUNT } group_t;
 
 /* One configuration key. Scalars and fixed vectors live at `off` in chl_sim_config_t; a table column
  * (K_GROUP) is `width` doubles per row at `off` + row * `stride` (or an int with width 0), and the key
@@ -35,6 +35,8 @@ typedef struct {
 #define CO(f) OFF(coil[0].f), 0, G_COILS, sizeof(chl_coil_t)
 #define WH(f) OFF(wheel[0].f), 0, G_WHEELS, sizeof(chl_wheel_t)
 #define EX(f) OFF(ext[0].f), 0, G_EXT, sizeof(chl_ext_torque_t)
+/* the scheduled faults of software sensor idx (CHL_SENSOR_MAG / _GYRO): group G_MAG_FAULTS + idx */
+#define SF(idx, f) OFF(sensor[idx].fault[0].f), 0, (group_t)(G_MAG_FAULTS + (idx)), sizeof(chl_sensor_fault_t)
 
 static const cfg_key_t KEYS[] = {
     { "sim.dt_s", K_DBL, OFF(dt_s), 0, G_NONE, 0, 0, 0, 0, 0 },
@@ -96,7 +98,15 @@ static const cfg_key_t KEYS[] = {
     { "sensors." name "_noise_std", K_FVEC, OFF(sensor[idx].sm.noise_std), 3, G_NONE, 0, 0, 0, 0, 0 }, \
     { "sensors." name "_odr_us", K_U32, OFF(sensor[idx].sm.odr_period_us), 0, G_NONE, 0, 0, 0, 0, 0 }, \
     { "sensors." name "_latency_us", K_U32, OFF(sensor[idx].sm.latency_us), 0, G_NONE, 0, 0, 0, 0, 0 }, \
-    { "sensors." name "_seed", K_U64, OFF(sensor[idx].sm.seed), 0, G_NONE, 0, 0, 0, 0, 0 },
+    { "sensors." name "_seed", K_U64, OFF(sensor[idx].sm.seed), 0, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_source", K_STR, OFF(sensor[idx].source), CHL_SENSOR_SOURCE_MAX, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_fault_kind", K_GROUP, SF(idx, kind), 0, 1, 1, 0 }, \
+    { "sensors." name "_fault_axes", K_GROUP, SF(idx, axes), 0, 0, 0, 7 }, \
+    { "sensors." name "_fault_t_start_s", K_GROUP, SF(idx, t_start_s), 1, 0, 1, 0 }, \
+    { "sensors." name "_fault_duration_s", K_GROUP, SF(idx, duration_s), 1, 0, 1, 0 }, \
+    { "sensors." name "_fault_value", K_GROUP, SF(idx, value), 3, 0, 0, 0 }, \
+    { "sensors." name "_fault_factor", K_GROUP, SF(idx, factor), 1, 0, 0, 1 }, \
+    { "sensors." name "_fault_hold", K_GROUP, SF(idx, hold), 0, 0, 0, 0 },
     SENSOR_KEYS("mag", CHL_SENSOR_MAG)
     SENSOR_KEYS("gyro", CHL_SENSOR_GYRO)
 };
@@ -104,8 +114,10 @@ static const cfg_key_t KEYS[] = {
 
 static const char *const OWNED[] = { "sim", "orbit", "eop", "env", "torques", "attitude", "spacecraft",
                                      "plates", "coils", "wheels", "ext", "sensors" };
-static const char *const GROUP_NAME[G_COUNT] = { "", "plates", "coils", "wheels", "ext" };
-static const int GROUP_MAX[G_COUNT] = { 0, CHL_MAX_PLATES, CHL_MAX_COILS, CHL_MAX_WHEELS, CHL_MAX_EXT_TORQUES };
+static const char *const GROUP_NAME[G_COUNT] = { "", "plates", "coils", "wheels", "ext", "sensors.mag_fault",
+                                                  "sensors.gyro_fault" };
+static const int GROUP_MAX[G_COUNT] = { 0, CHL_MAX_PLATES, CHL_MAX_COILS, CHL_MAX_WHEELS, CHL_MAX_EXT_TORQUES,
+                                        CHL_MAX_SENSOR_FAULTS, CHL_MAX_SENSOR_FAULTS };
 
 void chl_config_default(chl_sim_config_t *c)
 {
@@ -328,7 +340,8 @@ static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, in
 /* After parsing: every table that was given must have all its required columns; defaults fill the rest. */
 static int finish_groups(chl_sim_config_t *cfg, const int rows[G_COUNT], const unsigned char *seen, char *err, size_t errlen)
 {
-    int *count[G_COUNT] = { NULL, &cfg->sc.n_plates, &cfg->n_coils, &cfg->n_wheels, &cfg->n_ext };
+    int *count[G_COUNT] = { NULL, &cfg->sc.n_plates, &cfg->n_coils, &cfg->n_wheels, &cfg->n_ext,
+                            &cfg->sensor[CHL_SENSOR_MAG].n_faults, &cfg->sensor[CHL_SENSOR_GYRO].n_faults };
     for (int g = 1; g < G_COUNT; g++) {
         if (rows[g] < 0) continue;                 /* table not given: keep the defaults */
         for (size_t i = 0; i < NKEYS; i++) {
@@ -410,6 +423,48 @@ int chl_config_parse(const char *text, chl_sim_config_t *cfg, char *err, size_t 
 
 static int unit_axis(const double a[3]) { return fabs(chl_norm3(a) - 1.0) <= 1e-6; }
 
+static double fault_end_s(const chl_sensor_fault_t *f) { return f->duration_s == 0 ? INFINITY : f->t_start_s + f->duration_s; }
+
+/* Scheduled faults of one software sensor: known kinds, axes, finite parameters, windows of one kind apart. */
+static int check_faults(const chl_sensor_cfg_t *s, const char *name, char *err, size_t errlen)
+{
+    if (s->source[0] && strcmp(s->source, "software") && s->enabled)
+        return fail(err, errlen, CHL_E_RANGE, "sensors.%s_enabled: the sensor is emulated on link \"%s\" "
+                    "(sensors.%s_source): the software sensor must be off", name, s->source, name);
+    if (s->n_faults && !s->enabled)
+        return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_kind: faults scheduled on a disabled sensor "
+                    "(set sensors.%s_enabled = true)", name, name);
+    for (int j = 0; j < s->n_faults; j++) {
+        const chl_sensor_fault_t *f = &s->fault[j];
+        if (f->kind < SM_FAULT_STUCK || f->kind > SM_FAULT_DROPOUT)
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_kind[%d]: must be %d (stuck), %d (bias step), "
+                        "%d (noise increase) or %d (dropout) (got %d)", name, j, SM_FAULT_STUCK, SM_FAULT_BIAS_STEP,
+                        SM_FAULT_NOISE_INCREASE, SM_FAULT_DROPOUT, f->kind);
+        if (f->axes < 1 || f->axes > 7)
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_axes[%d]: must be an axis mask 1..7 (got %d)",
+                        name, j, f->axes);
+        if (!(f->t_start_s >= 0 && f->t_start_s < 1e12))
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_t_start_s[%d]: must be >= 0 s", name, j);
+        if (!(f->duration_s >= 0 && f->duration_s < 1e12))
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_duration_s[%d]: must be > 0 s (0 = until the end)",
+                        name, j);
+        if (!(f->factor >= 0 && f->factor <= 1e6))
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_factor[%d]: must be 0..1e6", name, j);
+        if (f->hold != 0 && f->hold != 1)
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_hold[%d]: must be 0 or 1", name, j);
+        for (int a = 0; a < 3; a++)
+            if (!(fabs(f->value[a]) <= 3e38))   /* the model holds floats */
+                return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_value[%d]: must be finite floats", name, j);
+        for (int k = 0; k < j; k++) {
+            const chl_sensor_fault_t *g = &s->fault[k];
+            if (g->kind == f->kind && f->t_start_s < fault_end_s(g) && g->t_start_s < fault_end_s(f))
+                return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_t_start_s[%d]: overlaps fault %d of the same "
+                            "kind (one window per kind at a time)", name, j, k);
+        }
+    }
+    return CHL_OK;
+}
+
 int chl_config_check(const chl_sim_config_t *c, char *err, size_t errlen)
 {
     if (!(c->dt_s > 0 && c->dt_s <= 10.0))
@@ -467,6 +522,10 @@ int chl_config_check(const chl_sim_config_t *c, char *err, size_t errlen)
             const char *f = idx < (int)(sizeof sfield / sizeof sfield[0]) && sfield[idx][0] ? sfield[idx] : "bias";
             return fail(err, errlen, CHL_E_RANGE, "sensors.%s_%s: rejected by the sensor model (code %d)", sname[i], f, e);
         }
+    }
+    for (int i = 0; i < CHL_N_SENSORS; i++) {
+        int rc2 = check_faults(&c->sensor[i], sname[i], err, errlen);
+        if (rc2) return rc2;
     }
     /* The gyrostat inertia J_b - sum J_w a a^T must stay SPD (the wheels' spin inertia is part of J_b). */
     double Js[3][3], Ji[3][3];

@@ -350,6 +350,59 @@ static void body_outputs(chl_sim_t *sim)
     chl_coils_dipole(c->coil, c->n_coils, sim->coil_cmd, sim->coil_on, st->m_cmd);
 }
 
+static uint64_t s_to_us(double t_s) { return (uint64_t)(t_s * 1e6 + 0.5); }
+
+/* Orders the scheduled faults of each sensor by activation time: the end of the previous window of the
+ * same kind (windows of one kind do not overlap: chl_config_check), 0 for the first of each kind. */
+static void schedule_faults(chl_sim_t *sim)
+{
+    for (int i = 0; i < CHL_N_SENSORS; i++) {
+        const chl_sensor_cfg_t *s = &sim->cfg.sensor[i];
+        int n = s->enabled ? s->n_faults : 0;
+        for (int j = 0; j < n; j++) {
+            uint64_t act = 0;   /* latest end among earlier windows of the same kind */
+            for (int k = 0; k < n; k++) {
+                const chl_sensor_fault_t *f = &s->fault[j], *g = &s->fault[k];
+                if (k != j && g->kind == f->kind && g->t_start_s < f->t_start_s) {
+                    uint64_t e = s_to_us(g->t_start_s + g->duration_s);
+                    if (e > act) act = e;
+                }
+            }
+            int p = j;          /* insertion sort by activation time */
+            while (p > 0 && sim->fault_act_us[i][p - 1] > act) {
+                sim->fault_act_us[i][p] = sim->fault_act_us[i][p - 1];
+                sim->fault_order[i][p] = sim->fault_order[i][p - 1];
+                p--;
+            }
+            sim->fault_act_us[i][p] = act;
+            sim->fault_order[i][p] = (uint8_t)j;
+        }
+        sim->fault_next[i] = 0;
+    }
+}
+
+/* Commands the scheduled faults whose activation time has come (<= now_us), before the truth of now_us is
+ * pushed: the held truth is first pushed again at the activation time, so every sample before it is produced
+ * (from the same zero-order-hold truth) under the previous window. No allocation. */
+static void apply_due_faults(chl_sim_t *sim, int i, uint64_t now_us)
+{
+    const chl_sensor_cfg_t *s = &sim->cfg.sensor[i];
+    sm_state_t *sm = &sim->sensor[i];
+    while (sim->fault_next[i] < s->n_faults && sim->fault_act_us[i][sim->fault_next[i]] <= now_us) {
+        uint64_t act = sim->fault_act_us[i][sim->fault_next[i]];
+        const chl_sensor_fault_t *f = &s->fault[sim->fault_order[i][sim->fault_next[i]++]];
+        if (sm->have_truth && act >= sm->truth_t_us && sm->cfg.odr_period_us != 0) {   /* odr 0: produced at push */
+            float held[3] = { sm->truth[0], sm->truth[1], sm->truth[2] };
+            sm_push_truth(sm, act, held);
+        }
+        float v[3] = { (float)f->value[0], (float)f->value[1], (float)f->value[2] };
+        if (f->kind == SM_FAULT_STUCK && f->hold) v[0] = v[1] = v[2] = NAN;
+        /* start 0 means "now" to the model: the first window of a kind starting at 0 is commanded at 0 */
+        sm_fault_command(sm, (uint8_t)f->kind, (uint8_t)f->axes, v, (float)f->factor, s_to_us(f->t_start_s),
+                         s_to_us(f->duration_s), act);
+    }
+}
+
 /* Truth at the current time into the software sensors (zero-order hold until the next step). */
 static void push_sensor_truth(chl_sim_t *sim)
 {
@@ -357,6 +410,7 @@ static void push_sensor_truth(chl_sim_t *sim)
     const double *truth[CHL_N_SENSORS] = { st->b_body, st->omega_b };
     for (int i = 0; i < CHL_N_SENSORS; i++) {
         if (!sim->cfg.sensor[i].enabled) continue;
+        if (sim->fault_next[i] < sim->cfg.sensor[i].n_faults) apply_due_faults(sim, i, st->t_us);
         float x[3] = { (float)truth[i][0], (float)truth[i][1], (float)truth[i][2] };
         sm_push_truth(&sim->sensor[i], st->t_us, x);
     }
@@ -450,6 +504,7 @@ int chl_sim_init(chl_sim_t *sim, const chl_sim_config_t *cfg, char *err, size_t 
     for (int i = 0; i < CHL_N_SENSORS; i++)
         if (c->sensor[i].enabled && sm_init(&sim->sensor[i], &c->sensor[i].sm) != SM_OK)
             return fail(err, errlen, CHL_E_RANGE, "sensors.%s: rejected by the sensor model%s", i ? "gyro" : "mag", "");
+    schedule_faults(sim);
     sim->orb.t_frame_next_s = 0;
     sim->env.t_er_next_s = sim->env.t_sun_next_s = sim->t_igrf_next_s = 0;
     sim->env.era_t0_s = -1e300;   /* no Earth-rotation anchor yet */

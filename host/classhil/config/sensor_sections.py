@@ -26,15 +26,112 @@ def _fields(unit, lsb_default):
         Field("odr_hz", "float", "Hz (0 = one sample per step)", 100.0, (0.0, 1e6)),
         Field("latency_ms", "float", "ms", 0.0, (0.0, 1e6)),
         Field("seed", "int", "", 1, (0, 2**53)),
+        Field("source", "str", "", "software",
+              doc="'software' (rt_core's model, SENSOR frames to the flight computer) or the name of a [[devices]] "
+                  "entry with role = 'sensor_emulator' (an Arduino emulates it from classrt's TRUTH frames)"),
     ]
 
 
-MAG = Section("sensors.mag", _fields("nt", 1e5 / 6842.0), doc="LIS3MDL-like, +-4 gauss by default")
-GYRO = Section("sensors.gyro", _fields("dps", 8.75e-3), doc="L3GD20H-like, 245 deg/s by default")
+# Faults scheduled in the configuration ([[sensors.mag.faults]], [[sensors.gyro.faults]]), applied by rt_core's
+# chl_sim_step through the sensor model's fault API at their simulation times (codes: sensor_model.h SM_FAULT_*).
+FAULT_KINDS = {"stuck": 1, "bias_step": 2, "noise_increase": 3, "dropout": 4}
+MAX_FAULTS = 8          # CHL_MAX_SENSOR_FAULTS (chl/config.h)
 
 
-def _emit_one(name, sec, unit, si, v):
+def _fault_section(unit):
+    u = {"nt": "nT", "dps": "deg/s"}[unit]
+    return Section("fault", [
+        Field("kind", "str", "", allowed=list(FAULT_KINDS)),
+        Field("t_start_s", "float", "s (simulation time)", allowed=(0.0, 1e9)),
+        Field("duration_s", "float", "s", None, positive=True, doc="default: until the end of the run"),
+        Field("axes", "str", "", "xyz", doc="the axes affected (stuck, bias_step, noise_increase): a subset of 'xyz'"),
+        Field(f"value_{unit}", "vec", u, None, n=3, doc="stuck: the value output; omitted = frozen at the last sample"),
+        Field(f"bias_step_{unit}", "vec", u, None, n=3, doc="bias_step: added to the bias"),
+        Field("factor", "float", "", None, (0.0, 1e6), doc="noise_increase: multiplies noise_std"),
+    ])
+
+
+# the parameter each kind takes (required: True) and those it refuses
+_PARAMS = {"stuck": {"value": False}, "bias_step": {"bias_step": True}, "noise_increase": {"factor": True},
+           "dropout": {}}
+
+
+def _fault_rows(name, unit, si, rows, enabled):
+    key = f"sensors.{name}.faults"
+    if rows and not enabled:
+        raise ConfigError(key, f"faults scheduled on a disabled sensor (set sensors.{name}.enabled = true)")
+    if len(rows) > MAX_FAULTS:
+        raise ConfigError(key, f"at most {MAX_FAULTS} faults per sensor (got {len(rows)})")
+    out = []
+    for j, r in enumerate(rows):
+        k = f"{key}[{j}]"
+        wants = _PARAMS[r["kind"]]
+        for p, col in (("value", f"value_{unit}"), ("bias_step", f"bias_step_{unit}"), ("factor", "factor")):
+            if r[col] is not None and p not in wants:
+                raise ConfigError(f"{k}.{col}", f"not a parameter of kind {r['kind']!r} (stuck: value_{unit}; "
+                                  f"bias_step: bias_step_{unit}; noise_increase: factor; dropout: none)")
+            if r[col] is None and wants.get(p):
+                raise ConfigError(f"{k}.{col}", f"missing (kind {r['kind']!r} needs it)")
+        ax = r["axes"]
+        if not ax or any(c not in "xyz" for c in ax) or len(set(ax)) != len(ax):
+            raise ConfigError(f"{k}.axes", f"got {ax!r} (expected a non-empty subset of 'xyz', e.g. 'x' or 'yz')")
+        end = r["t_start_s"] + r["duration_s"] if r["duration_s"] is not None else math.inf
+        for i, o in enumerate(out):
+            if o["kind"] == r["kind"] and r["t_start_s"] < o["end"] and o["t_start_s"] < end:
+                raise ConfigError(f"{k}.t_start_s", f"the window overlaps {key}[{i}] of the same kind "
+                                  "(one window per kind at a time)")
+        vec = r[f"value_{unit}"] if r["kind"] == "stuck" else r[f"bias_step_{unit}"]
+        out.append({"kind": r["kind"], "t_start_s": r["t_start_s"], "end": end,
+                    "duration_s": r["duration_s"] or 0.0, "axes": sum(1 << "xyz".index(c) for c in ax),
+                    "value": [x * si for x in vec] if vec is not None else [0.0, 0.0, 0.0],
+                    "factor": 1.0 if r["factor"] is None else r["factor"],
+                    "hold": int(r["kind"] == "stuck" and r[f"value_{unit}"] is None)})
+    return out
+
+
+def _emit_faults(p, faults):
+    if not faults:
+        return []
+    col = lambda k: [float(f[k]) for f in faults]  # noqa: E731
+    return [(p + "fault_kind", [float(FAULT_KINDS[f["kind"]]) for f in faults]), (p + "fault_axes", col("axes")),
+            (p + "fault_t_start_s", col("t_start_s")), (p + "fault_duration_s", col("duration_s")),
+            (p + "fault_value", [x for f in faults for x in f["value"]]), (p + "fault_factor", col("factor")),
+            (p + "fault_hold", col("hold"))]
+
+
+MAG = Section("sensors.mag", _fields("nt", 1e5 / 6842.0), doc="LIS3MDL-like, +-4 gauss by default",
+              subtables={"faults": _fault_section("nt")})
+GYRO = Section("sensors.gyro", _fields("dps", 8.75e-3), doc="L3GD20H-like, 245 deg/s by default",
+               subtables={"faults": _fault_section("dps")})
+
+
+def _source(name, t, ctx):
+    """Cross-reference of sensors.<name>.source with the host's [[devices]] (host_sections.py), read from the
+    checked values of every section (ctx.values: validate() checks all sections before any emit runs)."""
+    src = t["source"]
+    if src == "software":
+        return src
+    devices = ctx.values.get("devices", [])
+    emus = [d["name"] for d in devices if d["role"] == "sensor_emulator"]
+    role = {d["name"]: d["role"] for d in devices}.get(src)
+    why = f"[[devices]] {src!r} has role {role!r}" if role else f"no [[devices]] entry is named {src!r}"
+    if src not in emus:
+        raise ConfigError(f"sensors.{name}.source", f"got {src!r}: {why} (expected 'software' or the name of a "
+                          f"[[devices]] entry with role = \"sensor_emulator\"; such devices: {', '.join(emus) or 'none'})")
+    if t["faults"]:
+        raise ConfigError(f"sensors.{name}.faults", f"scheduled faults are applied to the software sensor only; this "
+                          f"sensor is emulated on [[devices]] {src!r} (inject faults there with FAULT frames, or set "
+                          "source = 'software')")
+    return src
+
+
+def _emit_one(name, sec, unit, si, v, ctx):
     t = sec.check_table(f"sensors.{name}", v)
+    src = _source(name, t, ctx)
+    if src != "software":
+        # emulated by an Arduino: the software sensor stays off (no SENSOR frames from rt_core to the flight
+        # computer); its parameters are still emitted, and sensors.<name>_source names the link
+        t["enabled"] = False
     if t["count_min"] >= t["count_max"]:
         raise ConfigError(f"sensors.{name}.count_max", "must be greater than count_min")
     for k in (f"noise_std_{unit}",):
@@ -42,16 +139,18 @@ def _emit_one(name, sec, unit, si, v):
             raise ConfigError(f"sensors.{name}.{k}", "must be >= 0")
     odr_us = 0 if t["odr_hz"] == 0 else int(round(1e6 / t["odr_hz"]))
     p = f"sensors.{name}_"
-    return [(p + "enabled", t["enabled"]), (p + "lsb", t[f"lsb_{unit}"] * si),
+    faults = _fault_rows(name, unit, si, t["faults"], t["enabled"])
+    return _emit_faults(p, faults) + [(p + "enabled", t["enabled"]), (p + "lsb", t[f"lsb_{unit}"] * si),
             (p + "count_range", [float(t["count_min"]), float(t["count_max"])]),
             (p + "bias", [x * si for x in t[f"bias_{unit}"]]), (p + "scale", t["scale"]),
             (p + "misalign", [x for row in t["misalign"] for x in row]),
             (p + "noise_std", [x * si for x in t[f"noise_std_{unit}"]]),
-            (p + "odr_us", odr_us), (p + "latency_us", int(round(t["latency_ms"] * 1e3))), (p + "seed", t["seed"])]
+            (p + "odr_us", odr_us), (p + "latency_us", int(round(t["latency_ms"] * 1e3))), (p + "seed", t["seed"])] \
+        + ([(p + "source", src)] if src != "software" else [])
 
 
 def _emit(v, ctx):
-    return _emit_one("mag", MAG, "nt", NT, v["mag"]) + _emit_one("gyro", GYRO, "dps", DPS, v["gyro"])
+    return _emit_one("mag", MAG, "nt", NT, v["mag"], ctx) + _emit_one("gyro", GYRO, "dps", DPS, v["gyro"], ctx)
 
 
 SENSORS = register_section(Section("sensors", [

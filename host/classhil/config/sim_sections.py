@@ -87,13 +87,17 @@ def _tle_lines(v, ctx):
         if not p.is_absolute() and ctx.base_dir is not None:
             p = Path(ctx.base_dir) / p
         try:
-            lines = [ln.rstrip() for ln in p.read_text().splitlines() if ln.strip()]
+            text = p.read_text()
+        except UnicodeDecodeError:
+            raise ConfigError("orbit.tle_file", f"{str(p)!r} is not a text file (expected the two TLE lines)") from None
         except OSError as e:
             raise ConfigError("orbit.tle_file", f"cannot read {str(p)!r}: {e.strerror}") from None
-        lines = [ln for ln in lines if ln[:2] in ("1 ", "2 ")]
-        if len(lines) < 2:
-            raise ConfigError("orbit.tle_file", f"{str(p)!r} holds no line-1/line-2 pair")
-        return lines[0], lines[1]
+        # keep each line's number in the file, so a TLE error names it (orbit.tle_file, line N)
+        numbered = [(i + 1, ln.rstrip()) for i, ln in enumerate(text.splitlines()) if ln[:2] in ("1 ", "2 ")]
+        if len(numbered) < 2:
+            raise ConfigError("orbit.tle_file", f"{str(p)!r} holds no line-1/line-2 pair (lines starting '1 ', '2 ')")
+        ctx.cache["tle_file"] = (str(p), numbered[0][0], numbered[1][0])
+        return numbered[0][1], numbered[1][1]
     if not v["tle_line1"] or not v["tle_line2"]:
         raise ConfigError("orbit.tle_line1" if not v["tle_line1"] else "orbit.tle_line2",
                           "missing (a TLE: tle_line1 and tle_line2, or tle_file)")
@@ -106,7 +110,12 @@ def _emit_orbit(v, ctx):
     err = ffi.new("char[256]")
     tle = ffi.new("chl_tle_t *")
     if lib.chl_tle_parse(l1.encode(), l2.encode(), tle, err, 256) != 0:
-        raise ConfigError("orbit.tle_line1", ffi.string(err).decode())
+        msg = ffi.string(err).decode()
+        if "tle_file" in ctx.cache:      # name the file and its line, not keys the user never wrote
+            path, n1, n2 = ctx.cache["tle_file"]
+            n = n2 if msg.lstrip().lower().startswith("line 2") else n1
+            raise ConfigError("orbit.tle_file", f"{path!r} line {n}: {msg}")
+        raise ConfigError("orbit.tle_line2" if msg.lstrip().lower().startswith("line 2") else "orbit.tle_line1", msg)
     ctx.cache["tle"] = (l1, l2)
     return [("orbit.tle_line1", l1), ("orbit.tle_line2", l2), ("orbit.opsmode", v["opsmode"]),
             ("orbit.sgp4_dt_s", v["sgp4_dt_s"]), ("orbit.frame_dt_s", v["frame_dt_s"])]
@@ -254,7 +263,11 @@ def _orbit_start(ctx):
     sim = ffi.new("chl_sim_t *")
     err = ffi.new("char[256]")
     if lib.chl_config_parse(text.encode(), cfg, err, 256) or lib.chl_sim_init(sim, cfg, err, 256):
-        raise ConfigError("orbit", ffi.string(err).decode())
+        msg = ffi.string(err).decode()
+        if "tle_file" in ctx.cache:     # the user gave a file, not the inline keys C names
+            path, n1, n2 = ctx.cache["tle_file"]
+            raise ConfigError("orbit.tle_file", f"{path!r} lines {n1}-{n2}: " + msg.split(": ", 1)[-1])
+        raise ConfigError("orbit", msg)
     st = lib.chl_sim_state(sim)
     ctx.cache["start"] = (list(st.r_eci), list(st.v_eci), None, ffi, lib)
     return ctx.cache["start"]
@@ -321,7 +334,21 @@ def _emit_attitude(v, ctx):
         out = ffi.new("double[3]")
         lib.chl_quat_rotate_inv(q_ib, w_i, out)
         w = list(out)
+    if v["omega_relative_to"] == "lvlh":
+        w = _add_lvlh_rate(ctx, q_ib, w)
     return [("attitude.q_ib", list(q_ib)), ("attitude.omega_b_rad_s", list(w))]
+
+
+def _add_lvlh_rate(ctx, q_ib, w_br):
+    """omega_b = omega_b/LVLH + R(q_ib)^T omega_LI: the given rate is relative to the LVLH frame (the paper's
+    omega_b/r), whose own inertial rate at the start is omega_LI = (r x v) / |r|^2 (about -y_LVLH), from the
+    simulation's start r, v (rt_core). Only the frame conversion is done here."""
+    r, v, _, ffi, lib = _orbit_start(ctx)
+    h = [r[1] * v[2] - r[2] * v[1], r[2] * v[0] - r[0] * v[2], r[0] * v[1] - r[1] * v[0]]
+    r2 = sum(x * x for x in r)
+    w_li_b = ffi.new("double[3]")
+    lib.chl_quat_rotate_inv(q_ib, [x / r2 for x in h], w_li_b)
+    return [w_br[i] + w_li_b[i] for i in range(3)]
 
 
 ATTITUDE = register_section(Section("attitude", [
@@ -330,9 +357,12 @@ ATTITUDE = register_section(Section("attitude", [
     Field("euler_seq", "str", "", "321", ["121", "123", "131", "132", "212", "213", "231", "232", "312", "313",
                                           "321", "323"], doc="axis sequence (intrinsic)"),
     Field("frame", "str", "", "eci", ["eci", "lvlh", "ecef"], doc="the frame q / euler_deg are relative to (at start)"),
-    Field("omega_deg_s", "vec", "deg/s", None, n=3, doc="inertial angular velocity"),
-    Field("omega_rad_s", "vec", "rad/s", None, n=3, doc="inertial angular velocity"),
+    Field("omega_deg_s", "vec", "deg/s", None, n=3, doc="angular velocity (see omega_relative_to)"),
+    Field("omega_rad_s", "vec", "rad/s", None, n=3, doc="angular velocity (see omega_relative_to)"),
     Field("omega_frame", "str", "", "body", ["body", "eci", "lvlh", "ecef"], doc="axes omega is given in"),
+    Field("omega_relative_to", "str", "", "inertial", ["inertial", "lvlh"],
+          doc="inertial: omega is omega_b (relative to ECI); lvlh: omega is the rate relative to the LVLH frame "
+              "(the paper's omega_b/r), the orbit rate is added"),
 ], emit=_emit_attitude, order=40, doc="initial attitude and rate"))
 
 

@@ -5,7 +5,9 @@ import time
 
 
 class Progress:
-    def __init__(self, total_s, period_s=0.5, stream=sys.stderr, enabled=True):
+    def __init__(self, total_s, period_s=0.5, stream=None, enabled=True):
+        # sys.stderr is looked up now, not at import: it may have been replaced since (tests, daemons)
+        stream = sys.stderr if stream is None else stream
         self.total, self.period, self.stream = total_s, period_s, stream
         self.enabled = enabled and total_s > 0
         self.t_wall0 = time.monotonic()

@@ -31,10 +31,31 @@
 #define CHL_SENSOR_GYRO 1   /* omega_b, SI: rad/s (lsb in rad/s per count) */
 #define CHL_N_SENSORS   2
 
+#define CHL_MAX_SENSOR_FAULTS 8
+#define CHL_SENSOR_SOURCE_MAX 23   /* a [[devices]] name: at most 23 characters */
+
+/* A fault scheduled by the configuration, applied by chl_sim_step through the sensor model's
+ * sm_fault_command at its time: windows [t_start, t_start + duration) of sampling time; windows of one
+ * kind on one sensor may not overlap (the model holds one window per kind). */
+typedef struct {
+    int kind;               /* sensors.<name>_fault_kind: SM_FAULT_STUCK (1), _BIAS_STEP (2), _NOISE_INCREASE (3),
+                               _DROPOUT (4) */
+    int axes;               /* sensors.<name>_fault_axes: bit i = axis i (1..7; default 7) */
+    double t_start_s;       /* sensors.<name>_fault_t_start_s: sim time, s */
+    double duration_s;      /* sensors.<name>_fault_duration_s: s; 0 = until the end of the run */
+    double value[3];        /* sensors.<name>_fault_value: stuck value or bias step, the model's SI unit */
+    double factor;          /* sensors.<name>_fault_factor: noise gain (noise_increase; default 1) */
+    int hold;               /* sensors.<name>_fault_hold: stuck at the last produced counts (default 0) */
+} chl_sensor_fault_t;
+
 typedef struct {
     int enabled;            /* sensors.<name>_enabled */
     sm_config_t sm;         /* sensors.<name>_lsb, _count_range, _bias, _scale, _misalign, _noise_std, _odr_us,
                                _latency_us, _seed */
+    char source[CHL_SENSOR_SOURCE_MAX + 1];  /* sensors.<name>_source: "" = software; else the classrt link
+                               (links.<source>.*, role sensor_emulator) whose Arduino emulates it (enabled is then 0) */
+    int n_faults;           /* rows of the sensors.<name>_fault_* table */
+    chl_sensor_fault_t fault[CHL_MAX_SENSOR_FAULTS];
 } chl_sensor_cfg_t;
 
 typedef struct {

@@ -102,6 +102,11 @@ typedef struct {
     double t_igrf_next_s;                        /* when the IGRF coefficients are re-evaluated */
     int initialised;
     int status;                                  /* chl_sim_status */
+    /* scheduled sensor faults (cfg.sensor[i].fault): commanded in order of activation, the end of the
+     * previous window of the same kind (0 for the first), so each window reaches the model before its start */
+    uint8_t fault_order[CHL_N_SENSORS][CHL_MAX_SENSOR_FAULTS];
+    uint64_t fault_act_us[CHL_N_SENSORS][CHL_MAX_SENSOR_FAULTS];   /* activation time of fault_order[i][j] */
+    int fault_next[CHL_N_SENSORS];               /* next entry of fault_order to command */
 } chl_sim_t;
 
 /* Initialises from a checked configuration (TLE parse, SGP4 init, IGRF coefficients, first state).
