@@ -3,9 +3,8 @@
 #include "version.h"
 
 #include "chp.h"
+#include "chl/flat.h"
 
-#include <ctype.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -165,89 +164,6 @@ int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv)
 
 /* ---- the rt./tcp./links. keys of the flat form ---- */
 
-typedef struct {
-    int is_str;
-    int n_arr;         /* > 0: an array of numbers [a, b, ...] in arr (num = arr[0]) */
-    double num;
-    double arr[6];
-    char str[128];
-} val_t;
-
-static const char *parse_array(const char *s, const char *end, val_t *v)
-{
-    const char *close = memchr(s, ']', (size_t)(end - s));
-    if (!close)
-        return "unterminated array";
-    v->is_str = 0;
-    v->n_arr = 0;
-    for (const char *p = s + 1; p < close;) {
-        char *e;
-        char tmp[64];
-        size_t n = 0;
-        while (p < close && (*p == ' ' || *p == '\t'))
-            p++;
-        while (p + n < close && p[n] != ',' && n + 1 < sizeof tmp)
-            n++;
-        memcpy(tmp, p, n);
-        tmp[n] = 0;
-        errno = 0;
-        double x = strtod(tmp, &e);
-        while (*e == ' ' || *e == '\t')
-            e++;
-        if (e == tmp || *e || errno)
-            return "expected an array of numbers";
-        if (v->n_arr >= 6)
-            return "array too long (at most 6)";
-        v->arr[v->n_arr++] = x;
-        p += n + (p + n < close);
-    }
-    if (v->n_arr == 0)
-        return "empty array";
-    v->num = v->arr[0];
-    return NULL;
-}
-
-static const char *parse_val(const char *s, const char *end, val_t *v)
-{
-    v->n_arr = 0;
-    while (s < end && (*s == ' ' || *s == '\t'))
-        s++;
-    if (s < end && *s == '[')
-        return parse_array(s, end, v);
-    if (s < end && *s == '"') {
-        const char *q = memchr(s + 1, '"', (size_t)(end - s - 1));
-        if (!q)
-            return "unterminated string";
-        size_t n = (size_t)(q - s - 1);
-        if (n >= sizeof v->str)
-            return "string too long";
-        memcpy(v->str, s + 1, n);
-        v->str[n] = 0;
-        v->is_str = 1;
-        return NULL;
-    }
-    char tmp[64];
-    size_t n = (size_t)(end - s);
-    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t'))
-        n--;
-    if (n == 0 || n >= sizeof tmp)
-        return "expected a number or a \"string\"";
-    memcpy(tmp, s, n);
-    tmp[n] = 0;
-    if (!strcmp(tmp, "true") || !strcmp(tmp, "false")) {
-        v->is_str = 0;
-        v->num = tmp[0] == 't';
-        return NULL;
-    }
-    char *e;
-    errno = 0;
-    v->num = strtod(tmp, &e);
-    if (*e || errno)
-        return "expected a number or a \"string\"";
-    v->is_str = 0;
-    return NULL;
-}
-
 static crt_serial_cfg_t *serial_named(crt_opts_t *o, const char *name, size_t n)
 {
     for (int i = 0; i < o->n_serial; i++)
@@ -264,20 +180,20 @@ static crt_serial_cfg_t *serial_named(crt_opts_t *o, const char *name, size_t n)
 }
 
 /* Stores one key; returns NULL or the reason. */
-static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
+static const char *store_key(crt_opts_t *o, const char *key, const chl_flat_value_t *v)
 {
 #define NUM(k, lo, hi, dst)                                                  \
     if (!strcmp(key, k)) {                                                   \
-        if (v->is_str || v->n_arr)                                           \
+        if (v->type == CHL_FLAT_STR || v->type == CHL_FLAT_ARR)              \
             return "expected a number";                                      \
-        if (!(v->num >= (lo) && v->num <= (hi)))                             \
+        if (!(v->num[0] >= (lo) && v->num[0] <= (hi)))                       \
             return "out of range (" #lo " .. " #hi ")";                      \
-        dst = v->num;                                                        \
+        dst = v->num[0];                                                     \
         return NULL;                                                         \
     }
 #define STR(k, dst)                                                          \
     if (!strcmp(key, k)) {                                                   \
-        if (!v->is_str)                                                      \
+        if (v->type != CHL_FLAT_STR)                                         \
             return "expected a \"string\"";                                  \
         if (strlen(v->str) >= sizeof dst)                                    \
             return "string too long";                                        \
@@ -285,7 +201,7 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
         return NULL;                                                         \
     }
     if (!strcmp(key, "rt.policy")) {
-        if (!v->is_str || crt_policy_parse(v->str, &o->policy) != 0)
+        if (v->type != CHL_FLAT_STR || crt_policy_parse(v->str, &o->policy) != 0)
             return "expected \"auto\", \"deadline\", \"fifo\" or \"other\"";
         return NULL;
     }
@@ -299,10 +215,15 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
     NUM("rt.link_timeout_s", 0, 3600, o->link_timeout_s)
     NUM("rt.cpu", -2, 1023, o->cpu)
     if (!strcmp(key, "rt.coil_am2_per_a")) { /* one number for every coil, or one per coil */
-        if (v->is_str)
+        int arr = v->type == CHL_FLAT_ARR;
+        if (v->type == CHL_FLAT_STR)
             return "expected a number or an array of numbers (A m^2 per A)";
+        if (arr && v->n == 0)
+            return "empty array";
+        if (arr && v->n > 6)
+            return "array too long (at most 6)";
         for (int i = 0; i < 6; i++) {
-            double k = v->n_arr ? (i < v->n_arr ? v->arr[i] : 0.0) : v->num;
+            double k = arr ? (i < v->n ? v->num[i] : 0.0) : v->num[0];
             if (!(k >= 0 && k <= 1e6))
                 return "out of range (0 .. 1e6 A m^2 per A)";
             o->coil_am2_per_a[i] = k;
@@ -323,15 +244,15 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
             return "too many links or name too long";
         const char *f = dot + 1;
         if (!strcmp(f, "device")) {
-            if (!v->is_str || strlen(v->str) >= sizeof s->device)
+            if (v->type != CHL_FLAT_STR || strlen(v->str) >= sizeof s->device)
                 return "expected a device path string";
             memcpy(s->device, v->str, strlen(v->str) + 1);
         } else if (!strcmp(f, "baud")) {
-            if (v->is_str || !crt_serial_speed_ok((long)v->num))
+            if (v->type != CHL_FLAT_NUM || !crt_serial_speed_ok((long)v->num[0]))
                 return "unsupported baud rate (1200 .. 4000000)";
-            s->baud = (long)v->num;
+            s->baud = (long)v->num[0];
         } else if (!strcmp(f, "role")) {
-            s->role = v->is_str ? crt_role_parse(v->str) : -1;
+            s->role = v->type == CHL_FLAT_STR ? crt_role_parse(v->str) : -1;
             if (s->role < CHP_ROLE_FC)
                 return "expected \"sensor_emulator\", \"helmholtz\" or \"fc\"";
         } else {
@@ -342,55 +263,38 @@ static const char *store_key(crt_opts_t *o, const char *key, const val_t *v)
     return "unknown key";
 }
 
-static int owned(const char *k)
-{
-    return !strncmp(k, "rt.", 3) || !strncmp(k, "tcp.", 4) || !strncmp(k, "links.", 6);
-}
+static const char *const OWNED[] = {"rt", "tcp", "links"};
 
 int crt_opts_parse_config(crt_opts_t *o, const char *text, char *err, size_t errlen)
 {
-    int line = 0;
-    for (const char *p = text; *p;) {
-        const char *eol = strchr(p, '\n');
-        if (!eol)
-            eol = p + strlen(p);
-        line++;
-        const char *s = p, *next = *eol ? eol + 1 : eol;
-        while (s < eol && isspace((unsigned char)*s))
-            s++;
-        const char *ks = s;
-        while (s < eol && (isalnum((unsigned char)*s) || *s == '_' || *s == '.' || *s == '-'))
-            s++;
+    chl_flat_iter_t it;
+    chl_flat_entry_t e;
+    int more;
+    chl_flat_iter_init(&it, text, OWNED, sizeof OWNED / sizeof OWNED[0]);
+    while ((more = chl_flat_next(&it, &e, err, errlen)) > 0) {
+        /* a key of our sections has a field: "rt" alone is nobody's */
+        if (!memchr(e.key, '.', e.key_len) || !chl_flat_owned(e.key, e.key_len, OWNED, sizeof OWNED / sizeof OWNED[0]))
+            continue;
         char key[96];
-        size_t kl = (size_t)(s - ks);
-        if (kl && kl < sizeof key && *ks != '#') {
-            memcpy(key, ks, kl);
-            key[kl] = 0;
-            if (owned(key)) {
-                while (s < eol && (*s == ' ' || *s == '\t'))
-                    s++;
-                if (s >= eol || *s != '=') {
-                    snprintf(err, errlen, "line %d: %s: expected `key = value`", line, key);
-                    return -1;
-                }
-                const char *ve = s + 1;
-                int inq = 0;
-                while (ve < eol && (inq || *ve != '#')) { /* strip a trailing comment */
-                    if (*ve == '"')
-                        inq = !inq;
-                    ve++;
-                }
-                val_t v;
-                const char *why = parse_val(s + 1, ve, &v);
-                if (!why)
-                    why = store_key(o, key, &v);
-                if (why) {
-                    snprintf(err, errlen, "line %d: %s: %s", line, key, why);
-                    return -1;
-                }
-            }
+        if (e.key_len >= sizeof key) {
+            snprintf(err, errlen, "line %d: %.*s: unknown key", e.line, (int)e.key_len, e.key);
+            return -1;
         }
-        p = next;
+        memcpy(key, e.key, e.key_len);
+        key[e.key_len] = 0;
+        chl_flat_value_t v;
+        const char *why = chl_flat_parse_value(e.value, e.value_end, &v);
+        if (!why)
+            why = store_key(o, key, &v);
+        if (why) {
+            snprintf(err, errlen, "line %d: %s: %s", e.line, key, why);
+            return -1;
+        }
+    }
+    if (more < 0) {   /* a malformed line: name the key when it is ours */
+        if (e.key_len && chl_flat_owned(e.key, e.key_len, OWNED, sizeof OWNED / sizeof OWNED[0]))
+            snprintf(err, errlen, "line %d: %.*s: expected `key = value`", e.line, (int)e.key_len, e.key);
+        return -1;
     }
     for (int i = 0; i < o->n_serial; i++) {
         if (!o->serial[i].device[0] || o->serial[i].role < 0) {

@@ -1,16 +1,17 @@
 /* Reader of the canonical flat configuration (`section.key = value` lines) into chl_sim_config_t. */
-#include <ctype.h>
-#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "chl/config.h"
+#include "chl/flat.h"
 #include "chl/attitude.h"
 #include "chl/quat.h"
 #include "chl/status.h"
 
 #define MAX_VALUES (3 * CHL_MAX_PLATES)
+_Static_assert(CHL_FLAT_MAX_ARRAY >= MAX_VALUES, "the flat lexer must hold the longest table column");
+_Static_assert(CHL_FLAT_STR_MAX >= CHL_TLE_LINE_MAX, "the flat lexer must hold a TLE line");
 
 typedef enum { K_DBL, K_INT, K_U32, K_BOOL, K_STR, K_CHAR, K_ATM, K_VEC, K_GROUP, K_FLT, K_FVEC, K_I32V, K_U64 } kind_t;
 typedef enum { G_NONE, G_PLATES, G_COILS, G_WHEELS, G_EXT, G_MAG_FAULTS, G_GYRO_FAULTS, G_COUNT } group_t;
@@ -156,97 +157,16 @@ static int fail(char *err, size_t errlen, int code, const char *fmt, ...)
     return code;
 }
 
-/* A parsed right-hand side. */
-typedef struct {
-    enum { V_NUM, V_STR, V_BOOL, V_ARR } type;
-    double num[MAX_VALUES];
-    int n;
-    char str[CHL_TLE_LINE_MAX + 2];
-} value_t;
-
-static const char *skip_ws(const char *p)
-{
-    while (*p == ' ' || *p == '\t') p++;
-    return p;
-}
-
-static int parse_number(const char **pp, double *out)
-{
-    char *end;
-    errno = 0;
-    double v = strtod(*pp, &end);
-    if (end == *pp || errno == ERANGE || !isfinite(v)) return -1;
-    if (strncmp(*pp, "nan", 3) == 0 || strncmp(*pp, "inf", 3) == 0) return -1;
-    *pp = end;
-    *out = v;
-    return 0;
-}
-
-/* Parses the value at p up to the end of the line; returns NULL on success or a message. */
-static const char *parse_value(const char *p, const char *eol, value_t *v)
-{
-    p = skip_ws(p);
-    if (*p == '"') {
-        const char *q = ++p;
-        while (q < eol && *q != '"') {
-            if (*q == '\\') return "escapes are not supported in strings";
-            q++;
-        }
-        if (q >= eol) return "unterminated string";
-        if ((size_t)(q - p) > CHL_TLE_LINE_MAX) return "string longer than 80 characters";
-        memcpy(v->str, p, (size_t)(q - p));
-        v->str[q - p] = 0;
-        v->type = V_STR;
-        p = q + 1;
-    } else if (strncmp(p, "true", 4) == 0 || strncmp(p, "false", 5) == 0) {
-        v->type = V_BOOL;
-        v->num[0] = p[0] == 't';
-        p += p[0] == 't' ? 4 : 5;
-    } else if (*p == '[') {
-        v->type = V_ARR;
-        v->n = 0;
-        p = skip_ws(p + 1);
-        if (*p == ']') {
-            p++;
-        } else {
-            for (;;) {
-                if (v->n >= MAX_VALUES) return "array too long";
-                if (parse_number(&p, &v->num[v->n])) return "expected a finite number in the array";
-                v->n++;
-                p = skip_ws(p);
-                if (*p == ',') { p = skip_ws(p + 1); if (*p == ']') { p++; break; } continue; }
-                if (*p == ']') { p++; break; }
-                return "expected ',' or ']' in the array";
-            }
-        }
-    } else {
-        v->type = V_NUM;
-        if (parse_number(&p, &v->num[0])) return "expected a number, a \"string\", true/false or [numbers]";
-    }
-    p = skip_ws(p);
-    if (p < eol && *p != '#') return "unexpected text after the value";
-    return NULL;
-}
-
-static int owned_section(const char *key, size_t len)
-{
-    const char *dot = memchr(key, '.', len);
-    size_t sl = dot ? (size_t)(dot - key) : len;
-    for (size_t i = 0; i < sizeof OWNED / sizeof OWNED[0]; i++)
-        if (strlen(OWNED[i]) == sl && strncmp(OWNED[i], key, sl) == 0) return 1;
-    return 0;
-}
-
 static int is_integer(double x) { return x == floor(x) && fabs(x) <= 2147483647.0; }
 
 /* Stores value v into key k of cfg. rows[] tracks the table sizes. */
-static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, int rows[G_COUNT], int line,
+static int store(const cfg_key_t *k, const chl_flat_value_t *v, chl_sim_config_t *cfg, int rows[G_COUNT], int line,
                  char *err, size_t errlen)
 {
     char *base = (char *)cfg;
     switch (k->kind) {
     case K_DBL: case K_INT: case K_U32: case K_BOOL:
-        if (v->type != V_NUM && v->type != V_BOOL)
+        if (v->type != CHL_FLAT_NUM && v->type != CHL_FLAT_BOOL)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a number", line, k->key);
         if (k->kind == K_DBL) { *(double *)(base + k->off) = v->num[0]; break; }
         if (!is_integer(v->num[0]))
@@ -261,11 +181,11 @@ static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, in
         }
         break;
     case K_STR: case K_CHAR: case K_ATM:
-        if (v->type != V_STR)
+        if (v->type != CHL_FLAT_STR)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a \"string\"", line, k->key);
         if (k->kind == K_STR) {
             if (strlen(v->str) > (size_t)k->n)
-                return fail(err, errlen, CHL_E_PARSE, "line %d: %s: longer than %d characters", line, k->key, k->n);
+                return fail(err, errlen, CHL_E_PARSE, "line %d: %s: string longer than %d characters", line, k->key, k->n);
             strcpy(base + k->off, v->str);
         } else if (k->kind == K_CHAR) {
             if (strcmp(v->str, "a") && strcmp(v->str, "i"))
@@ -282,16 +202,16 @@ static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, in
         }
         break;
     case K_FLT:
-        if (v->type != V_NUM) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a number", line, k->key);
+        if (v->type != CHL_FLAT_NUM) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected a number", line, k->key);
         *(float *)(base + k->off) = (float)v->num[0];
         break;
     case K_U64:
-        if (v->type != V_NUM || v->num[0] < 0 || v->num[0] != floor(v->num[0]) || v->num[0] > 9007199254740992.0)
+        if (v->type != CHL_FLAT_NUM || v->num[0] < 0 || v->num[0] != floor(v->num[0]) || v->num[0] > 9007199254740992.0)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an integer 0..2^53", line, k->key);
         *(uint64_t *)(base + k->off) = (uint64_t)v->num[0];
         break;
     case K_FVEC: case K_I32V:
-        if (v->type != V_ARR || v->n != k->n)
+        if (v->type != CHL_FLAT_ARR || v->n != k->n)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %d numbers", line, k->key, k->n);
         for (int i = 0; i < k->n; i++) {
             if (k->kind == K_FVEC) {
@@ -304,13 +224,13 @@ static int store(const cfg_key_t *k, const value_t *v, chl_sim_config_t *cfg, in
         }
         break;
     case K_VEC:
-        if (v->type != V_ARR || v->n != k->n)
+        if (v->type != CHL_FLAT_ARR || v->n != k->n)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %d numbers", line, k->key, k->n);
         memcpy(base + k->off, v->num, sizeof(double) * (size_t)k->n);
         break;
     case K_GROUP: {
         int w = k->width ? k->width : 1;
-        if (v->type != V_ARR || v->n % w)
+        if (v->type != CHL_FLAT_ARR || v->n % w)
             return fail(err, errlen, CHL_E_PARSE, "line %d: %s: expected an array of %s numbers", line, k->key,
                         w == 3 ? "3 x N (x1, y1, z1, x2, ...)" : "N");
         int nrows = v->n / w;
@@ -366,56 +286,29 @@ int chl_config_parse(const char *text, chl_sim_config_t *cfg, char *err, size_t 
     chl_config_default(cfg);
     int rows[G_COUNT];
     unsigned char seen[NKEYS];
-    value_t v;
+    chl_flat_value_t v;
     for (int g = 0; g < G_COUNT; g++) rows[g] = -1;
     memset(seen, 0, sizeof seen);
-    int line = 0;
-    char table[64] = "";
-    for (const char *p = text; *p;) {
-        const char *eol = strchr(p, '\n');
-        if (!eol) eol = p + strlen(p);
-        line++;
-        const char *s = skip_ws(p), *next = *eol ? eol + 1 : eol;
-        const char *end = eol;
-        while (end > s && (end[-1] == '\r' || end[-1] == ' ' || end[-1] == '\t')) end--;
-        if (s == end || *s == '#') { p = next; continue; }
-        if (*s == '[') {
-            /* A TOML table header: keys below it belong to that table. The flat form has none, but a
-             * file may append other readers' tables; our own sections must stay flat. */
-            int dbl = s[1] == '[';
-            const char *hs = skip_ws(s + 1 + dbl), *he = hs;
-            while (he < end && (isalnum((unsigned char)*he) || *he == '_' || *he == '.' || *he == '-')) he++;
-            if (he == hs || (size_t)(he - hs) >= sizeof table)
-                return fail(err, errlen, CHL_E_PARSE, "line %d: malformed table header", line);
-            memcpy(table, hs, (size_t)(he - hs));
-            table[he - hs] = 0;
-            if (owned_section(table, strlen(table)))
-                return fail(err, errlen, CHL_E_PARSE, "line %d: [%s]: table headers are not part of the flat form "
-                            "(write %s.key = value)", line, table, table);
-            p = next;
-            continue;
-        }
-        const char *ks = s;
-        while (s < end && (isalnum((unsigned char)*s) || *s == '_' || *s == '.' || *s == '-')) s++;
-        size_t klen = (size_t)(s - ks);
-        s = skip_ws(s);
-        if (klen == 0 || s >= end || *s != '=')
-            return fail(err, errlen, CHL_E_PARSE, "line %d: expected `section.key = value`", line);
-        if (table[0] || !owned_section(ks, klen)) { p = next; continue; }   /* another reader's section */
+    chl_flat_iter_t it;
+    chl_flat_entry_t e;
+    chl_flat_iter_init(&it, text, OWNED, sizeof OWNED / sizeof OWNED[0]);
+    int more;
+    while ((more = chl_flat_next(&it, &e, err, errlen)) > 0) {
+        if (!chl_flat_owned(e.key, e.key_len, OWNED, sizeof OWNED / sizeof OWNED[0])) continue;  /* another reader's */
         size_t i;
         for (i = 0; i < NKEYS; i++)
-            if (strlen(KEYS[i].key) == klen && strncmp(KEYS[i].key, ks, klen) == 0) break;
+            if (strlen(KEYS[i].key) == e.key_len && strncmp(KEYS[i].key, e.key, e.key_len) == 0) break;
         if (i == NKEYS)
-            return fail(err, errlen, CHL_E_PARSE, "line %d: %.*s: unknown key", line, (int)klen, ks);
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %.*s: unknown key", e.line, (int)e.key_len, e.key);
         if (seen[i])
-            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: given twice", line, KEYS[i].key);
-        const char *msg = parse_value(s + 1, end, &v);
-        if (msg) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: %s", line, KEYS[i].key, msg);
-        int rc = store(&KEYS[i], &v, cfg, rows, line, err, errlen);
+            return fail(err, errlen, CHL_E_PARSE, "line %d: %s: given twice", e.line, KEYS[i].key);
+        const char *msg = chl_flat_parse_value(e.value, e.value_end, &v);
+        if (msg) return fail(err, errlen, CHL_E_PARSE, "line %d: %s: %s", e.line, KEYS[i].key, msg);
+        int rc = store(&KEYS[i], &v, cfg, rows, e.line, err, errlen);
         if (rc) return rc;
         seen[i] = 1;
-        p = next;
     }
+    if (more < 0) return CHL_E_PARSE;
     int rc = finish_groups(cfg, rows, seen, err, errlen);
     if (rc) return rc;
     return chl_config_check(cfg, err, errlen);

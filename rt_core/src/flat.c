@@ -1,0 +1,179 @@
+/* flat.c: see chl/flat.h. */
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "chl/flat.h"
+
+static const char *skip_ws(const char *p, const char *end)
+{
+    while (p < end && (*p == ' ' || *p == '\t')) p++;
+    return p;
+}
+
+static int is_key_char(char c) { return isalnum((unsigned char)c) || c == '_' || c == '.' || c == '-'; }
+
+/* strtod on a bounded copy (the line is not NUL-terminated at eol); only finite values, no nan/inf
+ * spelled out (strtod would take them). */
+static int parse_number(const char **pp, const char *eol, double *out)
+{
+    char tmp[128];
+    size_t n = 0;
+    while (*pp + n < eol && n + 1 < sizeof tmp && !strchr(" \t,]#", (*pp)[n])) n++;
+    memcpy(tmp, *pp, n);
+    tmp[n] = 0;
+    char *end;
+    errno = 0;
+    double v = strtod(tmp, &end);
+    if (end == tmp || errno == ERANGE || !isfinite(v)) return -1;
+    const char *t = tmp + (*tmp == '+' || *tmp == '-');
+    if (strncmp(t, "nan", 3) == 0 || strncmp(t, "inf", 3) == 0) return -1;
+    *pp += end - tmp;
+    *out = v;
+    return 0;
+}
+
+static const char *parse_string(const char **pp, const char *eol, chl_flat_value_t *v)
+{
+    const char *p = *pp + 1, *q = p;
+    while (q < eol && *q != '"') {
+        if (*q == '\\') return "escapes are not supported in strings";
+        q++;
+    }
+    if (q >= eol) return "unterminated string";
+    if ((size_t)(q - p) > CHL_FLAT_STR_MAX) return "string longer than 127 characters";
+    memcpy(v->str, p, (size_t)(q - p));
+    v->str[q - p] = 0;
+    v->type = CHL_FLAT_STR;
+    *pp = q + 1;
+    return NULL;
+}
+
+static const char *parse_array(const char **pp, const char *eol, chl_flat_value_t *v)
+{
+    const char *p = skip_ws(*pp + 1, eol);
+    v->type = CHL_FLAT_ARR;
+    v->n = 0;
+    if (p < eol && *p == ']') { *pp = p + 1; return NULL; }
+    for (;;) {
+        if (v->n >= CHL_FLAT_MAX_ARRAY) return "array too long";
+        if (parse_number(&p, eol, &v->num[v->n])) return "expected a finite number in the array";
+        v->n++;
+        p = skip_ws(p, eol);
+        if (p < eol && *p == ',') {
+            p = skip_ws(p + 1, eol);
+            if (p < eol && *p == ']') break;     /* a trailing comma, as TOML allows */
+            continue;
+        }
+        if (p < eol && *p == ']') break;
+        return "expected ',' or ']' in the array";
+    }
+    *pp = p + 1;
+    return NULL;
+}
+
+const char *chl_flat_parse_value(const char *p, const char *eol, chl_flat_value_t *v)
+{
+    const char *msg = NULL;
+    p = skip_ws(p, eol);
+    size_t left = (size_t)(eol - p);
+    if (p < eol && *p == '"') {
+        msg = parse_string(&p, eol, v);
+    } else if (left >= 4 && strncmp(p, "true", 4) == 0) {
+        v->type = CHL_FLAT_BOOL;
+        v->num[0] = 1;
+        p += 4;
+    } else if (left >= 5 && strncmp(p, "false", 5) == 0) {
+        v->type = CHL_FLAT_BOOL;
+        v->num[0] = 0;
+        p += 5;
+    } else if (p < eol && *p == '[') {
+        msg = parse_array(&p, eol, v);
+    } else {
+        v->type = CHL_FLAT_NUM;
+        if (parse_number(&p, eol, &v->num[0])) msg = "expected a number, a \"string\", true/false or [numbers]";
+    }
+    if (msg) return msg;
+    p = skip_ws(p, eol);
+    if (p < eol && *p != '#') return "unexpected text after the value";
+    return NULL;
+}
+
+int chl_flat_owned(const char *key, size_t key_len, const char *const *owned, size_t n_owned)
+{
+    const char *dot = memchr(key, '.', key_len);
+    size_t sl = dot ? (size_t)(dot - key) : key_len;
+    for (size_t i = 0; i < n_owned; i++)
+        if (strlen(owned[i]) == sl && strncmp(owned[i], key, sl) == 0) return 1;
+    return 0;
+}
+
+void chl_flat_iter_init(chl_flat_iter_t *it, const char *text, const char *const *owned, size_t n_owned)
+{
+    it->p = text ? text : "";
+    it->line = 0;
+    it->table[0] = 0;
+    it->owned = owned;
+    it->n_owned = n_owned;
+}
+
+static int flat_fail(char *err, size_t errlen, int line, const char *why, const char *table)
+{
+    if (err && errlen) {
+        if (table)
+            snprintf(err, errlen, "line %d: [%s]: table headers are not part of the flat form (write %s.key = value)",
+                     line, table, table);
+        else
+            snprintf(err, errlen, "line %d: %s", line, why);
+    }
+    return -1;
+}
+
+/* A TOML table header at s: keys below it belong to that table. The flat form has none, but a file may
+ * append other readers' tables; the caller's own sections must stay flat. */
+static int table_header(chl_flat_iter_t *it, const char *s, const char *end, char *err, size_t errlen)
+{
+    int dbl = s + 1 < end && s[1] == '[';
+    const char *hs = skip_ws(s + 1 + dbl, end), *he = hs;
+    while (he < end && is_key_char(*he)) he++;
+    if (he == hs || (size_t)(he - hs) > CHL_FLAT_TABLE_MAX)
+        return flat_fail(err, errlen, it->line, "malformed table header", NULL);
+    memcpy(it->table, hs, (size_t)(he - hs));
+    it->table[he - hs] = 0;
+    if (chl_flat_owned(it->table, strlen(it->table), it->owned, it->n_owned))
+        return flat_fail(err, errlen, it->line, NULL, it->table);
+    return 0;
+}
+
+int chl_flat_next(chl_flat_iter_t *it, chl_flat_entry_t *e, char *err, size_t errlen)
+{
+    while (*it->p) {
+        const char *p = it->p, *eol = strchr(p, '\n');
+        if (!eol) eol = p + strlen(p);
+        it->p = *eol ? eol + 1 : eol;
+        it->line++;
+        const char *end = eol, *s = skip_ws(p, eol);
+        while (end > s && (end[-1] == '\r' || end[-1] == ' ' || end[-1] == '\t')) end--;
+        if (s == end || *s == '#') continue;
+        if (*s == '[') {
+            if (table_header(it, s, end, err, errlen)) return -1;
+            continue;
+        }
+        const char *ks = s;
+        while (s < end && is_key_char(*s)) s++;
+        size_t klen = (size_t)(s - ks);
+        s = skip_ws(s, end);
+        e->line = it->line;
+        e->key = ks;
+        e->key_len = klen;
+        if (klen == 0 || s >= end || *s != '=')
+            return flat_fail(err, errlen, it->line, "expected `section.key = value`", NULL);
+        if (it->table[0]) continue;               /* a key of another reader's table */
+        e->value = s + 1;
+        e->value_end = end;
+        return 1;
+    }
+    return 0;
+}
