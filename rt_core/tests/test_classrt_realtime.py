@@ -86,7 +86,11 @@ def test_cyclictest_stall_reading(tmp_path):
 
 
 def test_cpu_hog_misses_reported_and_time_base_kept(tmp_path):
-    """Two busy loops pinned to both cores; classrt at SCHED_OTHER nice 19 cannot keep up. Every release
+    """Two busy loops pinned to both cores; classrt, which keeps the policy it was started with when asked for
+    SCHED_OTHER, is started under SCHED_IDLE, so it runs only when a hog's time slice ends (an idle-class task
+    never preempts a normal one on wake-up) and misses its 5 ms deadlines whatever the load; under plain
+    nice 19 the kernel's wake-up preemption sometimes let it keep up, which made the test depend on the
+    machine. Every release
     is accounted for (run + abandoned = releases), each miss has its EVENT, and the simulation still
     ends at exactly the configured time, on time."""
     hogs = [subprocess.Popen(["taskset", "-c", str(cpu), sys.executable, "-c", "while True: pass"])
@@ -95,7 +99,7 @@ def test_cpu_hog_misses_reported_and_time_base_kept(tmp_path):
         time.sleep(0.2)
         rt = Classrt(tmp_path, ["--stats", str(tmp_path / "s.json"), "--log", str(tmp_path / "t.log"),
                                 "--policy", "other", "--quiet"],
-                     config_text(**{"sim__duration_s": "2"}), wrapper=["nice", "-n", "19"])
+                     config_text(**{"sim__duration_s": "2"}), wrapper=["chrt", "--idle", "0"])
         t0 = time.monotonic()
         assert rt.wait(30) == 0
         wall = time.monotonic() - t0
