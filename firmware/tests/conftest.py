@@ -36,6 +36,11 @@ class I2CMaster:
     def read1(self, reg):
         return self.read(reg, 1)[0]
 
+    def read_xyz(self, out=0x28):
+        """A driver's 6-byte burst of OUT_X_L..OUT_Z_H (auto-increment: MSb of SUB), as signed counts."""
+        b = self.read(out | 0x80, 6)
+        return [int.from_bytes(bytes(b[i:i + 2]), "little", signed=True) for i in (0, 2, 4)]
+
 
 @pytest.fixture
 def i2c_factory(fw):

@@ -22,15 +22,6 @@ def gyro(fw, i2c_factory):
     return d, i2c_factory(lib.fw_l3gd20h_regmap(d))
 
 
-def s16(lo, hi):
-    v = lo | hi << 8
-    return v - 65536 if v & 0x8000 else v
-
-
-def read_xyz(bus):
-    b = bus.read(OUT | AI, 6)
-    return [s16(b[0], b[1]), s16(b[2], b[3]), s16(b[4], b[5])]
-
 
 def test_addresses(fw):
     ffi, lib = fw
@@ -88,7 +79,7 @@ def test_full_scale_sensitivity(fw, gyro, fs, mdps):
     lib.fw_l3gd20h_push_truth(d, 0, [x * DPS for x in w])
     lib.fw_l3gd20h_tick(d, 0)
     expect = [int(math.copysign(math.floor(abs(x / (mdps * 1e-3)) + 0.5), x)) for x in w]
-    assert read_xyz(bus) == expect  # 100 dps at 245 dps: 11429, -11429, 57
+    assert bus.read_xyz(OUT) == expect  # 100 dps at 245 dps: 11429, -11429, 57
 
 
 def test_saturation(fw, gyro):
@@ -97,7 +88,7 @@ def test_saturation(fw, gyro):
     bus.write(C1, [0x0F])
     lib.fw_l3gd20h_push_truth(d, 0, [400 * DPS, -400 * DPS, 0.0])
     lib.fw_l3gd20h_tick(d, 0)
-    assert read_xyz(bus)[:2] == [32767, -32768]
+    assert bus.read_xyz(OUT)[:2] == [32767, -32768]
 
 
 @pytest.mark.parametrize("dr,low,period", [(0, 0, 10000), (1, 0, 5000), (2, 0, 2500), (3, 0, 1250),
@@ -122,7 +113,7 @@ def test_power_modes_and_axis_enable(fw, gyro):
     bus.write(C1, [0x0D])  # X and Z only
     lib.fw_l3gd20h_tick(d, 20_000)
     assert bus.read1(STATUS) == 0x0D  # ZYXDA, ZDA, XDA
-    assert read_xyz(bus) == [1143, 0, 3429]
+    assert bus.read_xyz(OUT) == [1143, 0, 3429]
 
 
 def test_data_ready_at_odr(fw, gyro):
@@ -135,7 +126,7 @@ def test_data_ready_at_odr(fw, gyro):
         lib.fw_l3gd20h_tick(d, t)
         if bus.read1(STATUS) & 0x08:
             ready.append(t)
-            read_xyz(bus)
+            bus.read_xyz(OUT)
     assert ready == list(range(0, 50_001, 5000))
 
 

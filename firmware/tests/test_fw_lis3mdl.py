@@ -20,15 +20,6 @@ def mag(fw, i2c_factory):
     return d, i2c_factory(lib.fw_lis3mdl_regmap(d))
 
 
-def s16(lo, hi):
-    v = lo | hi << 8
-    return v - 65536 if v & 0x8000 else v
-
-
-def read_xyz(bus):
-    b = bus.read(OUT | AI, 6)
-    return [s16(b[0], b[1]), s16(b[2], b[3]), s16(b[4], b[5])]
-
 
 def continuous(bus, r1=0x1C):  # 80 Hz
     bus.write(R1, [r1])
@@ -93,7 +84,7 @@ def test_full_scale_sensitivity(fw, mag, fs, sens):
     lib.fw_lis3mdl_push_truth(d, 0, [1.0 * GAUSS, -1.0 * GAUSS, 0.5 * GAUSS])
     lib.fw_lis3mdl_tick(d, 0)
     half = sens / 2
-    assert read_xyz(bus) == [sens, -sens, int(half + 0.5) if half % 1 == 0.5 else round(half)]
+    assert bus.read_xyz(OUT) == [sens, -sens, int(half + 0.5) if half % 1 == 0.5 else round(half)]
 
 
 def test_saturation_and_negative_rounding(fw, mag):
@@ -102,7 +93,7 @@ def test_saturation_and_negative_rounding(fw, mag):
     continuous(bus)
     lib.fw_lis3mdl_push_truth(d, 0, [5.0 * GAUSS, -5.0 * GAUSS, -2.5 * GAUSS / 6842])
     lib.fw_lis3mdl_tick(d, 0)
-    assert read_xyz(bus) == [32767, -32768, -3]  # -2.5 LSB -> -3
+    assert bus.read_xyz(OUT) == [32767, -32768, -3]  # -2.5 LSB -> -3
 
 
 def test_little_and_big_endian(fw, mag):
@@ -133,7 +124,7 @@ def test_data_ready_follows_odr_and_overrun(fw, mag):
     lib.fw_lis3mdl_push_truth(d, 0, [0.1 * GAUSS, 0.2 * GAUSS, 0.3 * GAUSS])
     lib.fw_lis3mdl_tick(d, 0)
     assert bus.read1(STATUS) == 0x0F  # ZYXDA + ZDA YDA XDA
-    read_xyz(bus)
+    bus.read_xyz(OUT)
     assert bus.read1(STATUS) == 0x00
     lib.fw_lis3mdl_tick(d, 12_499)
     assert bus.read1(STATUS) == 0x00
@@ -143,7 +134,7 @@ def test_data_ready_follows_odr_and_overrun(fw, mag):
     assert bus.read1(STATUS) == 0xFF
     bus.read(OUT | AI, 2)  # X read: XDA and XOR clear, the others stay
     assert bus.read1(STATUS) == 0xEE
-    read_xyz(bus)
+    bus.read_xyz(OUT)
     assert bus.read1(STATUS) == 0x00
 
 
@@ -153,12 +144,12 @@ def test_power_down_and_single_mode(fw, mag):
     lib.fw_lis3mdl_push_truth(d, 0, [0.1 * GAUSS, 0.0, 0.0])
     lib.fw_lis3mdl_tick(d, 0)
     lib.fw_lis3mdl_tick(d, 300_000)
-    assert bus.read1(STATUS) == 0x00 and read_xyz(bus) == [0, 0, 0]  # reset state: power-down
+    assert bus.read1(STATUS) == 0x00 and bus.read_xyz(OUT) == [0, 0, 0]  # reset state: power-down
     bus.write(R1, [0x1C])
     bus.write(R3, [0x01])  # single conversion at 310 ms
     lib.fw_lis3mdl_tick(d, 310_000)
     lib.fw_lis3mdl_tick(d, 312_500)
-    assert bus.read1(STATUS) == 0x0F and read_xyz(bus) == [684, 0, 0]
+    assert bus.read1(STATUS) == 0x0F and bus.read_xyz(OUT) == [684, 0, 0]
     assert bus.read1(R3) & 0x03 == 0x03  # back to idle
     lib.fw_lis3mdl_tick(d, 400_000)
     assert bus.read1(STATUS) == 0x00
