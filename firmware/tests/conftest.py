@@ -18,20 +18,14 @@ class I2CMaster:
 
     def write(self, sub, data):
         """START, address+W, SUB, data..., STOP."""
-        self.lib.fw_regmap_on_start_write(self.rm)
-        self.lib.fw_regmap_on_byte_written(self.rm, sub)
-        for b in data:
-            self.lib.fw_regmap_on_byte_written(self.rm, b)
-        self.lib.fw_regmap_on_stop(self.rm)
+        buf = bytes(data)
+        self.lib.fw_regmap_master_write(self.rm, sub, buf, len(buf))
 
     def read(self, sub, n):
         """START, address+W, SUB, repeated START, address+R, n bytes, STOP."""
-        self.lib.fw_regmap_on_start_write(self.rm)
-        self.lib.fw_regmap_on_byte_written(self.rm, sub)
-        self.lib.fw_regmap_on_stop(self.rm)  # repeated start
-        out = [self.lib.fw_regmap_on_byte_read(self.rm) for _ in range(n)]
-        self.lib.fw_regmap_on_stop(self.rm)
-        return out
+        out = self.ffi.new("uint8_t[]", n)
+        self.lib.fw_regmap_master_read(self.rm, sub, out, n)
+        return list(out)
 
     def read1(self, reg):
         return self.read(reg, 1)[0]

@@ -51,6 +51,23 @@ uint8_t fw_regmap_on_byte_read(fw_regmap_t *rm)
 
 void fw_regmap_on_stop(fw_regmap_t *rm) { rm->expect_sub = 0; }
 
+void fw_regmap_master_write(fw_regmap_t *rm, uint8_t sub, const uint8_t *data, uint8_t n)
+{
+    fw_regmap_on_start_write(rm);
+    fw_regmap_on_byte_written(rm, sub);
+    for (uint8_t i = 0; i < n; i++) fw_regmap_on_byte_written(rm, data[i]);
+    fw_regmap_on_stop(rm);
+}
+
+void fw_regmap_master_read(fw_regmap_t *rm, uint8_t sub, uint8_t *out, uint8_t n)
+{
+    fw_regmap_on_start_write(rm);
+    fw_regmap_on_byte_written(rm, sub);
+    fw_regmap_on_stop(rm); /* repeated start, then address + R */
+    for (uint8_t i = 0; i < n; i++) out[i] = fw_regmap_on_byte_read(rm);
+    fw_regmap_on_stop(rm);
+}
+
 uint8_t fw_regmap_get(const fw_regmap_t *rm, uint8_t addr)
 {
     return addr < FW_REGMAP_SIZE ? rm->regs[addr] : 0u;

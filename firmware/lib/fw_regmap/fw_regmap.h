@@ -60,6 +60,12 @@ void fw_regmap_on_byte_written(fw_regmap_t *rm, uint8_t b); /* a byte from the m
 uint8_t fw_regmap_on_byte_read(fw_regmap_t *rm);          /* the master clocks a byte out */
 void fw_regmap_on_stop(fw_regmap_t *rm);                  /* stop or repeated start */
 
+/* A bus master's whole transactions, as the events above in bus order (host tests and tools; the
+ * sketches' TWI glue calls the events one by one). write: START, SUB, data..., STOP. read: START,
+ * SUB, repeated START, n bytes, STOP. Bit 7 of sub selects auto-increment, as on the chips. */
+void fw_regmap_master_write(fw_regmap_t *rm, uint8_t sub, const uint8_t *data, uint8_t n);
+void fw_regmap_master_read(fw_regmap_t *rm, uint8_t sub, uint8_t *out, uint8_t n);
+
 /* Plain register access for the chip itself (no side effects, no access check). */
 uint8_t fw_regmap_get(const fw_regmap_t *rm, uint8_t addr);
 void fw_regmap_set(fw_regmap_t *rm, uint8_t addr, uint8_t value);

@@ -15,24 +15,9 @@ void setUp(void)
 
 void tearDown(void) {}
 
-static void write_reg(uint8_t reg, uint8_t v)
-{
-    fw_regmap_t *rm = fw_l3gd20h_regmap(&chip);
-    fw_regmap_on_start_write(rm);
-    fw_regmap_on_byte_written(rm, reg);
-    fw_regmap_on_byte_written(rm, v);
-    fw_regmap_on_stop(rm);
-}
+static void write_reg(uint8_t reg, uint8_t v) { fw_regmap_master_write(fw_l3gd20h_regmap(&chip), reg, &v, 1); }
 
-static void read_regs(uint8_t sub, uint8_t *out, int n)
-{
-    fw_regmap_t *rm = fw_l3gd20h_regmap(&chip);
-    fw_regmap_on_start_write(rm);
-    fw_regmap_on_byte_written(rm, sub);
-    fw_regmap_on_stop(rm);
-    for (int i = 0; i < n; i++) out[i] = fw_regmap_on_byte_read(rm);
-    fw_regmap_on_stop(rm);
-}
+static void read_regs(uint8_t sub, uint8_t *out, uint8_t n) { fw_regmap_master_read(fw_l3gd20h_regmap(&chip), sub, out, n); }
 
 static void test_who_am_i(void)
 {
