@@ -47,6 +47,9 @@ void crt_session_link_event(void *ctx, int conn, int went_silent);
 /* Opens the serial links of the configuration not opened yet; 0 or -1 (message printed). */
 int crt_app_open_serial(crt_app_t *a);
 void crt_app_info(const crt_app_t *a, const char *fmt, ...);
+/* Initialises a->eng from a->cfg and the options (telemetry and truth rates, actuator timeout, the coils'
+ * dipole per ampere), emitting through emit; the same for both modes. 0 or -1 with err. */
+int crt_app_start_engine(crt_app_t *a, crt_emit_fn emit, char *err, size_t errlen);
 
 int crt_run_lockstep(crt_app_t *a);
 int crt_run_realtime(crt_app_t *a);

@@ -33,7 +33,7 @@ typedef struct {
     uint64_t commands_applied, commands_refused, actuator_timeouts;
     int sim_error_reported;
     /* ACTUATOR coil_mode=current: dipole = current * coil_am2_per_a[i] (N turns x area, rt.coil_am2_per_a);
-     * 0 for a coil = current mode refused for it. Set after crt_engine_init. */
+     * 0 for a coil = current mode refused for it. Set after crt_engine_init (crt_app_start_engine). */
     double coil_am2_per_a[6];
 } crt_engine_t;
 

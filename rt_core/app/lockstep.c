@@ -24,12 +24,10 @@ static int ensure_started(crt_app_t *a)
     if (!a->configured)
         return -1;
     char err[256];
-    if (crt_engine_init(&a->eng, &a->cfg, a->o->telemetry_every, a->o->truth_every, a->o->actuator_timeout_s,
-                        emit_direct, a, err, sizeof err) != 0) {
+    if (crt_app_start_engine(a, emit_direct, err, sizeof err) != 0) {
         crt_app_info(a, "cannot start: %s", err);
         return -1;
     }
-    memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
     a->started = 1;
     a->io.run_state = CHP_RUN_STATE_RUNNING;
     return 0;

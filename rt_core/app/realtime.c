@@ -192,12 +192,10 @@ static void on_frame(void *ctx, crt_io_t *io, int conn, const chp_frame_t *f)
 static int start_rt(crt_app_t *a, pthread_t *th)
 {
     char err[256];
-    if (crt_engine_init(&a->eng, &a->cfg, a->o->telemetry_every, a->o->truth_every, a->o->actuator_timeout_s,
-                        emit_ring, a, err, sizeof err) != 0) {
+    if (crt_app_start_engine(a, emit_ring, err, sizeof err) != 0) {
         fprintf(stderr, "classrt: cannot start: %s\n", err);
         return -1;
     }
-    memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
     crt_cpu_dma_latency_zero(); /* best effort; kept open until exit */
     int e = crt_lock_memory();
     if (e)

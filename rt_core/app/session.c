@@ -10,6 +10,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+int crt_app_start_engine(crt_app_t *a, crt_emit_fn emit, char *err, size_t errlen)
+{
+    if (crt_engine_init(&a->eng, &a->cfg, a->o->telemetry_every, a->o->truth_every, a->o->actuator_timeout_s,
+                        emit, a, err, errlen) != 0)
+        return -1;
+    memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
+    return 0;
+}
+
 void crt_app_info(const crt_app_t *a, const char *fmt, ...)
 {
     if (a->o->quiet)
