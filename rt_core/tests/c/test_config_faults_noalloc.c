@@ -7,18 +7,7 @@
 #include <stdlib.h>
 #include "chl/sim.h"
 
-extern void *__libc_malloc(size_t);
-extern void *__libc_calloc(size_t, size_t);
-extern void *__libc_realloc(void *, size_t);
-extern void __libc_free(void *);
-
-static volatile int counting;
-static volatile unsigned long n_calls;
-
-void *malloc(size_t n) { if (counting) n_calls++; return __libc_malloc(n); }
-void *calloc(size_t a, size_t b) { if (counting) n_calls++; return __libc_calloc(a, b); }
-void *realloc(void *p, size_t n) { if (counting) n_calls++; return __libc_realloc(p, n); }
-void free(void *p) { if (counting && p) n_calls++; __libc_free(p); }
+#include "alloc_counter.h"
 
 #define FAULTS(s) \
     "sensors." s "_fault_kind = [1, 1, 2, 3, 4, 2, 4, 1]\n" \

@@ -15,26 +15,7 @@
 #include <string.h>
 #include "chl/sim.h"
 
-extern void *__libc_malloc(size_t);
-extern void *__libc_calloc(size_t, size_t);
-extern void *__libc_realloc(void *, size_t);
-extern void *__libc_memalign(size_t, size_t);
-extern void __libc_free(void *);
-
-static volatile int counting;
-static volatile unsigned long n_calls;
-
-void *malloc(size_t n) { if (counting) n_calls++; return __libc_malloc(n); }
-void *calloc(size_t a, size_t b) { if (counting) n_calls++; return __libc_calloc(a, b); }
-void *realloc(void *p, size_t n) { if (counting) n_calls++; return __libc_realloc(p, n); }
-void free(void *p) { if (counting && p) n_calls++; __libc_free(p); }
-void *aligned_alloc(size_t al, size_t n) { if (counting) n_calls++; return __libc_memalign(al, n); }
-int posix_memalign(void **p, size_t al, size_t n)
-{
-    if (counting) n_calls++;
-    *p = __libc_memalign(al, n);
-    return *p ? 0 : 12;
-}
+#include "alloc_counter.h"
 
 static const char *ISS =
     "orbit.tle_line1 = \"1 25544U 98067A   20045.18587073  .00000950  00000-0  25302-4 0  9990\"\n"
