@@ -85,9 +85,11 @@
 #define CHP_WHEEL_MODE_TORQUE 1
 #define CHP_WHEEL_MODE_SPEED 2
 
-/* enum torque_frame: frame of EXT_TORQUE.torque */
+/* enum torque_frame: frame of EXT_TORQUE.torque: body axes, ECI (GCRS), the paper's LVLH at the current state, ECEF (ITRS, turning with the Earth) */
 #define CHP_TORQUE_FRAME_BODY 0
 #define CHP_TORQUE_FRAME_ECI 1
+#define CHP_TORQUE_FRAME_LVLH 2
+#define CHP_TORQUE_FRAME_ECEF 3
 
 /* flags sensor_status: bit numbers of SENSOR.status */
 #define CHP_SENSOR_STATUS_SATURATED (1u << 0)
@@ -857,7 +859,7 @@ static inline int chp_actuator_decode(const chp_frame_t *f, chp_actuator_t *m)
 #define CHP_EXT_TORQUE_HASH 0x87FAu
 #define CHP_EXT_TORQUE_FRAME_MAX CHP_ENCODED_MAX(CHP_HEADER_SIZE + CHP_EXT_TORQUE_LEN + CHP_CRC_SIZE)
 typedef struct {
-    float torque[3]; /* N m; body | ECI; in the frame given by frame */
+    float torque[3]; /* N m; body | ECI | LVLH | ECEF; in the frame given by frame */
     uint8_t frame; /* enum torque_frame */
     uint64_t duration_us; /* us; 0 = until replaced */
 } chp_ext_torque_t;

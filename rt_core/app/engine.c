@@ -165,6 +165,36 @@ static int coil_dipoles(const crt_engine_t *e, const chp_actuator_t *a, double m
     return 0;
 }
 
+/* Speed mode is refused as a whole when one commanded wheel has no speed loop (wheels.speed_kp_nms and
+ * speed_ki_nm both 0: its electronics are not modelled, so none is guessed) or a reference beyond its limit. */
+static const char *wheel_speed_refusal(const crt_engine_t *e, const chp_actuator_t *a)
+{
+    for (int i = 0; i < 4; i++) {
+        if (!((a->wheel_mask >> i) & 1))
+            continue;
+        if (i >= e->sim.cfg.n_wheels)
+            return "speed mode: wheel not configured";
+        const chl_wheel_t *w = &e->sim.cfg.wheel[i];
+        if (w->speed_kp == 0 && w->speed_ki == 0)
+            return "speed mode needs wheels.speed_kp_nms";
+        if (!(fabs(a->wheel[i]) <= w->max_speed))
+            return "speed mode: beyond wheels.max_speed";
+    }
+    return NULL;
+}
+
+static void set_wheels(crt_engine_t *e, const chp_actuator_t *a)
+{
+    for (int i = 0; i < e->sim.cfg.n_wheels && i < 4; i++) {
+        if (!((a->wheel_mask >> i) & 1))
+            continue;
+        if (a->wheel_mode == CHP_WHEEL_MODE_SPEED)
+            chl_sim_set_wheel_speed(&e->sim, i, a->wheel[i]);
+        else
+            chl_sim_set_wheel(&e->sim, i, a->wheel_mode == CHP_WHEEL_MODE_TORQUE ? a->wheel[i] : 0.0);
+    }
+}
+
 static void apply_actuator(crt_engine_t *e, const uint8_t *payload)
 {
     chp_actuator_t a;
@@ -175,18 +205,29 @@ static void apply_actuator(crt_engine_t *e, const uint8_t *payload)
         why = "ACTUATOR: unknown coil_mode";
     else if (coil_dipoles(e, &a, m) != 0)
         why = "current mode needs rt.coil_am2_per_a";
-    else if (a.wheel_mode == CHP_WHEEL_MODE_SPEED) /* the wheel model has no speed controller: do not guess one */
-        why = "ACTUATOR: wheel speed mode unsupported";
+    else if (a.wheel_mode > CHP_WHEEL_MODE_SPEED)
+        why = "ACTUATOR: unknown wheel_mode";
+    else if (a.wheel_mode == CHP_WHEEL_MODE_SPEED)
+        why = wheel_speed_refusal(e, &a);
     if (why) {
         refuse_actuator(e, why);
         return;
     }
     for (int i = 0; i < e->sim.cfg.n_coils && i < 6; i++)
         chl_sim_set_coil(&e->sim, i, m[i], (a.coil_mask >> i) & 1);
-    for (int i = 0; i < e->sim.cfg.n_wheels && i < 4; i++)
-        if ((a.wheel_mask >> i) & 1)
-            chl_sim_set_wheel(&e->sim, i, a.wheel_mode == CHP_WHEEL_MODE_TORQUE ? a.wheel[i] : 0.0);
+    set_wheels(e, &a);
     crt_cmd_hold_set(&e->act_hold, e->ls.t_us);
+}
+
+int crt_ext_torque_frame(uint8_t wire_frame)
+{
+    switch (wire_frame) {
+    case CHP_TORQUE_FRAME_BODY: return CHL_FRAME_BODY;
+    case CHP_TORQUE_FRAME_ECI: return CHL_FRAME_ECI;
+    case CHP_TORQUE_FRAME_LVLH: return CHL_FRAME_LVLH;
+    case CHP_TORQUE_FRAME_ECEF: return CHL_FRAME_ECEF;
+    default: return -1;
+    }
 }
 
 static void apply_ext_torque(crt_engine_t *e, const uint8_t *payload)
@@ -194,8 +235,14 @@ static void apply_ext_torque(crt_engine_t *e, const uint8_t *payload)
     chp_ext_torque_t x;
     chp_ext_torque_unpack(&x, payload);
     double T[3] = {x.torque[0], x.torque[1], x.torque[2]};
-    int frame = x.frame == CHP_TORQUE_FRAME_ECI ? CHL_FRAME_ECI : CHL_FRAME_BODY;
-    chl_sim_set_external_torque(&e->sim, frame, T);
+    int frame = crt_ext_torque_frame(x.frame);
+    /* the links NACK an unknown frame on receipt (crt_session_common); a queued one is refused here too */
+    if (frame < 0 || chl_sim_set_external_torque(&e->sim, frame, T) != CHL_OK) {
+        e->commands_refused++;
+        crt_engine_emit_event(e, CHP_EVENT_KIND_PROTOCOL_ERROR, CHP_EXT_TORQUE_ID, (float)x.frame,
+                              "EXT_TORQUE refused: frame or torque");
+        return;
+    }
     if (x.duration_us) { /* the end of the pulse is itself a queued command: same step in both modes */
         chp_ext_torque_t z;
         memset(&z, 0, sizeof z);

@@ -52,5 +52,7 @@ void crt_engine_advance_steps(crt_engine_t *e, uint64_t n);
 void crt_engine_emit_state(crt_engine_t *e, unsigned dest);
 void crt_engine_emit_event(crt_engine_t *e, uint8_t kind, int32_t code, float value, const char *detail);
 uint64_t crt_engine_time_us(const crt_engine_t *e);
+/* CHL_FRAME_* of an EXT_TORQUE frame value (CHP_TORQUE_FRAME_*), or -1 for a value the spec does not have. */
+int crt_ext_torque_frame(uint8_t wire_frame);
 
 #endif

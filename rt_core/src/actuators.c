@@ -28,3 +28,13 @@ double chl_wheel_torque(const chl_wheel_t *w, double cmd, double speed)
     else if (speed < 0) f -= w->c_coulomb;
     return u - f;
 }
+
+double chl_wheel_speed_loop(const chl_wheel_t *w, double ref, double speed, double dt, double *integ)
+{
+    double e = ref - speed;
+    double u = w->speed_kp * e + w->speed_ki * (*integ + e * dt);
+    if (u > w->max_torque) return w->max_torque;
+    if (u < -w->max_torque) return -w->max_torque;
+    *integ += e * dt; /* saturated: the integral holds, so the loop does not wind up during a long slew */
+    return u;
+}

@@ -1,4 +1,5 @@
 /* Reader of the canonical flat configuration (`section.key = value` lines) into chl_sim_config_t. */
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -85,6 +86,8 @@ static const cfg_key_t KEYS[] = {
     { "wheels.visc_nms", K_GROUP, WH(c_visc), 1, 0, 0, 0 },
     { "wheels.coulomb_nm", K_GROUP, WH(c_coulomb), 1, 0, 0, 0 },
     { "wheels.speed0_rad_s", K_GROUP, WH(speed0), 1, 0, 0, 0 },
+    { "wheels.speed_kp_nms", K_GROUP, WH(speed_kp), 1, 0, 0, 0 },
+    { "wheels.speed_ki_nm", K_GROUP, WH(speed_ki), 1, 0, 0, 0 },
     { "ext.t_start_s", K_GROUP, EX(t_start_s), 1, 1, 1, 0 },
     { "ext.duration_s", K_GROUP, EX(duration_s), 1, 0, 1, 0 },
     { "ext.frame", K_GROUP, EX(frame), 0, 0, 0, CHL_FRAME_BODY },
@@ -101,6 +104,7 @@ static const cfg_key_t KEYS[] = {
     { "sensors." name "_latency_us", K_U32, OFF(sensor[idx].sm.latency_us), 0, G_NONE, 0, 0, 0, 0, 0 }, \
     { "sensors." name "_seed", K_U64, OFF(sensor[idx].sm.seed), 0, G_NONE, 0, 0, 0, 0, 0 }, \
     { "sensors." name "_source", K_STR, OFF(sensor[idx].source), CHL_SENSOR_SOURCE_MAX, G_NONE, 0, 0, 0, 0, 0 }, \
+    { "sensors." name "_i2c_address", K_INT, OFF(sensor[idx].i2c_address), 0, G_NONE, 0, 0, 0, 0, 0 }, \
     { "sensors." name "_fault_kind", K_GROUP, SF(idx, kind), 0, 1, 1, 0 }, \
     { "sensors." name "_fault_axes", K_GROUP, SF(idx, axes), 0, 0, 0, 7 }, \
     { "sensors." name "_fault_t_start_s", K_GROUP, SF(idx, t_start_s), 1, 0, 1, 0 }, \
@@ -318,13 +322,16 @@ static int unit_axis(const double a[3]) { return fabs(chl_norm3(a) - 1.0) <= 1e-
 
 static double fault_end_s(const chl_sensor_fault_t *f) { return f->duration_s == 0 ? INFINITY : f->t_start_s + f->duration_s; }
 
-/* Scheduled faults of one software sensor: known kinds, axes, finite parameters, windows of one kind apart. */
+static int hw_source(const chl_sensor_cfg_t *s) { return s->source[0] && strcmp(s->source, "software") != 0; }
+
+/* Scheduled faults of one sensor: known kinds, axes, finite parameters, windows of one kind apart. A
+ * software sensor applies them itself; an emulated one (sensors.<name>_source) gets them as FAULT frames. */
 static int check_faults(const chl_sensor_cfg_t *s, const char *name, char *err, size_t errlen)
 {
-    if (s->source[0] && strcmp(s->source, "software") && s->enabled)
+    if (hw_source(s) && s->enabled)
         return fail(err, errlen, CHL_E_RANGE, "sensors.%s_enabled: the sensor is emulated on link \"%s\" "
                     "(sensors.%s_source): the software sensor must be off", name, s->source, name);
-    if (s->n_faults && !s->enabled)
+    if (s->n_faults && !s->enabled && !hw_source(s))
         return fail(err, errlen, CHL_E_RANGE, "sensors.%s_fault_kind: faults scheduled on a disabled sensor "
                     "(set sensors.%s_enabled = true)", name, name);
     for (int j = 0; j < s->n_faults; j++) {
@@ -395,20 +402,34 @@ int chl_config_check(const chl_sim_config_t *c, char *err, size_t errlen)
         if (!(w->max_speed > 0)) return fail(err, errlen, CHL_E_RANGE, "wheels.max_speed_rad_s[%d]: must be > 0 rad/s", i);
         if (!(w->c_visc >= 0 && w->c_coulomb >= 0))
             return fail(err, errlen, CHL_E_RANGE, "wheels.visc_nms[%d], wheels.coulomb_nm[%d]: must be >= 0", i, i);
+        if (!(w->speed_kp >= 0 && isfinite(w->speed_kp)))
+            return fail(err, errlen, CHL_E_RANGE, "wheels.speed_kp_nms[%d]: must be >= 0 N m s (0 with speed_ki 0: no speed mode)", i);
+        if (!(w->speed_ki >= 0 && isfinite(w->speed_ki)))
+            return fail(err, errlen, CHL_E_RANGE, "wheels.speed_ki_nm[%d]: must be >= 0 N m", i);
     }
     for (int i = 0; i < c->n_ext; i++) {
         const chl_ext_torque_t *e = &c->ext[i];
-        if (e->frame != CHL_FRAME_BODY && e->frame != CHL_FRAME_ECI && e->frame != CHL_FRAME_LVLH)
-            return fail(err, errlen, CHL_E_RANGE, "ext.frame[%d]: must be %d (body), %d (ECI) or %d (LVLH)", i,
-                        CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH);
+        if (e->frame != CHL_FRAME_BODY && e->frame != CHL_FRAME_ECI && e->frame != CHL_FRAME_LVLH &&
+            e->frame != CHL_FRAME_ECEF)
+            return fail(err, errlen, CHL_E_RANGE, "ext.frame[%d]: must be %d (body), %d (ECI), %d (LVLH) or %d (ECEF)",
+                        i, CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH, CHL_FRAME_ECEF);
         if (!(e->duration_s >= 0 && e->t_start_s >= 0))
             return fail(err, errlen, CHL_E_RANGE, "ext.t_start_s[%d], ext.duration_s[%d]: must be >= 0 s", i, i);
     }
     static const char *const sname[CHL_N_SENSORS] = { "mag", "gyro" };
     static const char *const sfield[] = { "", "", "", "", "", "", "", "", "", "", "lsb", "count_range", "latency_us",
                                           "noise_std", "bias" };
+    /* the chip's two strap addresses (firmware/lib/lis3mdl, l3gd20h): SENSOR_CONFIG may pick one of them */
+    static const int strap[CHL_N_SENSORS][2] = { { 0x1E, 0x1C }, { 0x6B, 0x6A } };
     for (int i = 0; i < CHL_N_SENSORS; i++) {
-        if (!c->sensor[i].enabled) continue;
+        int a = c->sensor[i].i2c_address;
+        if (a != 0 && a != strap[i][0] && a != strap[i][1])
+            return fail(err, errlen, CHL_E_RANGE, "sensors.%s_i2c_address: must be 0x%02X or 0x%02X (the chip's strap "
+                        "addresses), or 0 = as strapped (got %d)", sname[i], strap[i][0], strap[i][1], a);
+    }
+    for (int i = 0; i < CHL_N_SENSORS; i++) {
+        /* an emulated sensor's model is checked too: the emulator would refuse it (fw_node SENSOR_CONFIG) */
+        if (!c->sensor[i].enabled && !hw_source(&c->sensor[i])) continue;
         int e = sm_config_check(&c->sensor[i].sm);
         if (e) {
             int idx = -e;

@@ -108,19 +108,39 @@ static double wgs84_height(const double r[3])
  * polynomials below are exact to < 1e-20 (test_sim_environment.py: r_ecef against the full matrix). */
 #define ERA_ANCHOR_S 60.0
 #define OMEGA_ERA (2.0 * 3.14159265358979323846 * 1.00273781191135448 / 86400.0)   /* rad/s of UTC */
+static int era_anchored(const chl_sim_env_t *e, double t)
+{
+    return t >= e->era_t0_s && t < e->era_t0_s + ERA_ANCHOR_S;
+}
+
+/* R_ei at t without moving the anchor (a const caller between environment updates: the ECEF external
+ * torque); outside the anchor's window the angle comes from eraEra00 itself. */
+static void earth_rotation_at(const chl_sim_env_t *e, double t, chl_jd_t jd, double R[3][3])
+{
+    double c, s;
+    if (!era_anchored(e, t)) {
+        double era = eraEra00(jd.jd1, jd.jd2 + e->er.dut1_s / CHL_SECONDS_PER_DAY);
+        c = cos(era);
+        s = sin(era);
+    } else {
+        double d = OMEGA_ERA * (t - e->era_t0_s), d2 = d * d;
+        double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+        double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+        c = e->era_c0 * cd - e->era_s0 * sd;
+        s = e->era_s0 * cd + e->era_c0 * sd;
+    }
+    chl_gcrs_to_itrs_from_era(&e->er, jd, c, s, R);
+}
+
 static void earth_rotation(chl_sim_env_t *e, double t, chl_jd_t jd, double R[3][3])
 {
-    if (!(t >= e->era_t0_s && t < e->era_t0_s + ERA_ANCHOR_S)) {
+    if (!era_anchored(e, t)) {
         double era = eraEra00(jd.jd1, jd.jd2 + e->er.dut1_s / CHL_SECONDS_PER_DAY);
         e->era_c0 = cos(era);
         e->era_s0 = sin(era);
         e->era_t0_s = t;
     }
-    double d = OMEGA_ERA * (t - e->era_t0_s), d2 = d * d;
-    double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-    double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
-    double c = e->era_c0 * cd - e->era_s0 * sd, s = e->era_s0 * cd + e->era_c0 * sd;
-    chl_gcrs_to_itrs_from_era(&e->er, jd, c, s, R);
+    earth_rotation_at(e, t, jd, R);
 }
 
 /* chl_eclipse_fraction, with its commonest answer found without trigonometry: on the Sun's side of the
@@ -251,32 +271,47 @@ static void derivative(const chl_sim_t *sim, const step_inputs_t *in, const doub
     chl_euler_derivative(sim->Js, sim->Js_inv, w, h_b, T, u_b, wd);
 }
 
-static double *frame_sum(int frame, double *Tb, double *Ti, double *Tl)
+/* The sum an external torque of `frame` adds to: S[0] body, S[1] ECI, S[2] LVLH, S[3] ECEF. */
+static double *frame_sum(int frame, double S[4][3])
 {
-    return frame == CHL_FRAME_ECI ? Ti : frame == CHL_FRAME_LVLH ? Tl : Tb;
+    return frame == CHL_FRAME_ECI ? S[1] : frame == CHL_FRAME_LVLH ? S[2] : frame == CHL_FRAME_ECEF ? S[3] : S[0];
 }
 
+static int nonzero3(const double v[3]) { return v[0] != 0 || v[1] != 0 || v[2] != 0; }
+
+/* External torques at the start of the step, held over it (zero-order hold like every command): body
+ * ones as given, LVLH and ECEF ones rotated to ECI at this step's state and date. */
 static void ext_torque_inputs(const chl_sim_t *sim, double t, step_inputs_t *in)
 {
-    double Tb[3] = { 0, 0, 0 }, Ti[3] = { 0, 0, 0 }, Tl[3] = { 0, 0, 0 };
+    double S[4][3] = { { 0 } }, x[3];
     const double eps = 1e-9;   /* step times are k*dt: tolerate their rounding at window edges */
     for (int k = 0; k < sim->cfg.n_ext; k++) {
         const chl_ext_torque_t *e = &sim->cfg.ext[k];
         if (t >= e->t_start_s - eps && t < e->t_start_s + e->duration_s - eps) {
-            double *d = frame_sum(e->frame, Tb, Ti, Tl);
+            double *d = frame_sum(e->frame, S);
             for (int i = 0; i < 3; i++) d[i] += e->T[i];
         }
     }
-    double *d = frame_sum(sim->ext_frame, Tb, Ti, Tl);
+    double *d = frame_sum(sim->ext_frame, S);
     for (int i = 0; i < 3; i++) d[i] += sim->ext_cmd[i];
-    if (Tl[0] != 0 || Tl[1] != 0 || Tl[2] != 0) {
-        double R_il[3][3], x[3];
+    if (nonzero3(S[2])) {
+        double R_il[3][3];
         chl_lvlh_dcm(sim->st.r_eci, sim->st.v_eci, R_il);
-        chl_mv3(R_il, Tl, x);
-        for (int i = 0; i < 3; i++) Ti[i] += x[i];
+        chl_mv3(R_il, S[2], x);
+        for (int i = 0; i < 3; i++) S[1][i] += x[i];
     }
-    memcpy(in->T_ext_b, Tb, sizeof Tb);
-    memcpy(in->T_ext_i, Ti, sizeof Ti);
+    if (nonzero3(S[3])) {
+        /* T_i = R_ei^T T_e with R_ei (GCRS -> ITRS) of this step's date, not env.R_ei: that one is from the
+         * last environment update, up to sim.env_every steps old, and a torque fixed in ITRS turns at
+         * 7.29e-5 rad/s, so e.g. 1 s of staleness tilts it by 7.3e-5 rad, 70 times the 1e-6 the ECEF test
+         * holds (test_ext_torque_frames.py). The fast matrix is ~0.1 us, only while an ECEF torque acts. */
+        double R_ei[3][3];
+        earth_rotation_at(&sim->env, t, sim->st.jd_utc, R_ei);
+        chl_mtv3(R_ei, S[3], x);
+        for (int i = 0; i < 3; i++) S[1][i] += x[i];
+    }
+    memcpy(in->T_ext_b, S[0], sizeof S[0]);
+    memcpy(in->T_ext_i, S[1], sizeof S[1]);
 }
 
 static void step_inputs(const chl_sim_t *sim, step_inputs_t *in)
@@ -521,11 +556,22 @@ int chl_sim_init(chl_sim_t *sim, const chl_sim_config_t *cfg, char *err, size_t 
     return CHL_OK;
 }
 
+/* The wheels in speed mode: their controllers sample the speed at the start of the step and hold the torque
+ * command over it (zero-order hold, like every other command). */
+static void wheel_speed_loops(chl_sim_t *sim)
+{
+    for (int k = 0; k < sim->cfg.n_wheels; k++)
+        if (sim->wheel_speed_mode[k])
+            sim->wheel_cmd[k] = chl_wheel_speed_loop(&sim->cfg.wheel[k], sim->wheel_ref[k], sim->st.wheel_speed[k],
+                                                     sim->cfg.dt_s, &sim->wheel_integ[k]);
+}
+
 void chl_sim_step(chl_sim_t *sim, uint32_t n)
 {
     step_inputs_t in;
     chl_sim_state_t *st = &sim->st;
     for (uint32_t k = 0; k < n && sim->initialised && sim->status == 0; k++) {
+        wheel_speed_loops(sim);
         step_inputs(sim, &in);
         rk4(sim, &in, sim->cfg.dt_s);
         st->step++;
@@ -550,12 +596,26 @@ int chl_sim_set_wheel(chl_sim_t *sim, int i, double torque_nm)
 {
     if (i < 0 || i >= sim->cfg.n_wheels || !isfinite(torque_nm)) return CHL_E_ARG;
     sim->wheel_cmd[i] = torque_nm;
+    sim->wheel_speed_mode[i] = 0;
+    return CHL_OK;
+}
+
+int chl_sim_set_wheel_speed(chl_sim_t *sim, int i, double speed_rad_s)
+{
+    if (i < 0 || i >= sim->cfg.n_wheels || !isfinite(speed_rad_s)) return CHL_E_ARG;
+    const chl_wheel_t *w = &sim->cfg.wheel[i];
+    if ((w->speed_kp == 0 && w->speed_ki == 0) || fabs(speed_rad_s) > w->max_speed) return CHL_E_ARG;
+    if (!sim->wheel_speed_mode[i]) sim->wheel_integ[i] = 0.0; /* a fresh loop: no integral from an older run */
+    sim->wheel_speed_mode[i] = 1;
+    sim->wheel_ref[i] = speed_rad_s;
     return CHL_OK;
 }
 
 int chl_sim_set_external_torque(chl_sim_t *sim, int frame, const double T[3])
 {
-    if ((frame != CHL_FRAME_BODY && frame != CHL_FRAME_ECI && frame != CHL_FRAME_LVLH) || !T) return CHL_E_ARG;
+    if ((frame != CHL_FRAME_BODY && frame != CHL_FRAME_ECI && frame != CHL_FRAME_LVLH && frame != CHL_FRAME_ECEF) ||
+        !T)
+        return CHL_E_ARG;
     for (int i = 0; i < 3; i++)
         if (!isfinite(T[i])) return CHL_E_ARG;
     sim->ext_frame = frame;

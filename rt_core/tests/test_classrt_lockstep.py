@@ -158,8 +158,8 @@ def test_actuator_timeout_zeroes_coils(tmp_path):
 
 def test_coil_current_mode_and_refused_modes(tmp_path):
     """ACTUATOR coil_mode=current: dipole = current x rt.coil_am2_per_a (N turns x area per coil; the
-    sim's coils.max_dipole_am2 still clamps). Without the constant, and for wheel speed mode (the wheel
-    model has no speed controller), the command is refused with an EVENT naming why, and changes nothing."""
+    sim's coils.max_dipole_am2 still clamps). Without the constant, and for wheel speed mode to a wheel that
+    is not configured, the command is refused with an EVENT naming why, and changes nothing."""
     coils = {"coils__max_dipole_am2": "[0.2, 0.2, 0.2]", "coils__axis": "[1, 0, 0, 0, 1, 0, 0, 0, 1]"}
     cur = ACTUATOR(coil_mask=0b111, coil_mode=ENUMS["coil_mode"].current, coil=[0.2, -0.4, 1.0, 0, 0, 0],
                    wheel_mask=0, wheel_mode=0, wheel=[0, 0, 0, 0])
@@ -173,7 +173,7 @@ def test_coil_current_mode_and_refused_modes(tmp_path):
                     wheel_mode=ENUMS["wheel_mode"].speed, wheel=[100.0, 0, 0, 0]))
     _, s = step(c, 20000)
     ev = [m for m in c.drain(0.2) if type(m).__name__ == "EVENT"]
-    assert any("wheel speed mode" in m.detail for m in ev), ev
+    assert any("speed mode: wheel not configured" in m.detail for m in ev), ev
     assert round(s.m_cmd[0], 6) == 0.1                               # refused as a whole
     c.send(STOP(reason=0))
     assert rt.wait(10) == 0

@@ -73,8 +73,8 @@ def test_python_errors_in_tables():
     d = base_config(coils=[{"axis": "+x"}])
     with pytest.raises(ConfigError, match=r"^coils\[0\]\.max_dipole_am2: missing .*A m\^2"):
         config.to_flat(d)
-    d = base_config(external_torques=[{"t_start_s": 1.0, "duration_s": 1.0, "frame": "ecef", "torque_nm": [0, 0, 1]}])
-    with pytest.raises(ConfigError, match=r"^external_torques\[0\]\.frame: .*'body', 'eci', 'lvlh'"):
+    d = base_config(external_torques=[{"t_start_s": 1.0, "duration_s": 1.0, "frame": "ned", "torque_nm": [0, 0, 1]}])
+    with pytest.raises(ConfigError, match=r"^external_torques\[0\]\.frame: .*'body', 'eci', 'lvlh', 'ecef'"):
         config.to_flat(d)
     d = base_config(attitude={"q": [1, 0, 0, 0], "euler_deg": [0, 0, 0]})
     with pytest.raises(ConfigError, match=r"^attitude\.euler_deg: give only one"):

@@ -58,7 +58,7 @@ def test_body_frame_external_torque_setter():
     assert sim.omega_b[2] == pytest.approx(1e-4 * 10.0 / 0.0055, rel=1e-12)
     assert np.allclose(sim.omega_b[:2], 0.0, atol=1e-18)
     with pytest.raises(ValueError, match="frame"):
-        sim.set_external_torque([0, 0, 1], frame="ecef")
+        sim.set_external_torque([0, 0, 1], frame="ned")
 
 
 def test_run_records_the_trajectory():

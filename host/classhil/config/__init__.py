@@ -45,20 +45,23 @@ from pathlib import Path
 
 from .schema import ConfigError, Context, Field, Section, emit_flat, format_flat, register_section, sections
 
-# Modules that register sections, imported once on first use. Other parts append their module here.
-SECTION_MODULES = [
-    "classhil.config.sim_sections",
-    "classhil.config.sensor_sections",
-    "classhil.config.host_sections",
-]
+# Modules elsewhere that register sections (this package's own *_sections modules are found by name).
+SECTION_MODULES: list[str] = []
 
 _loaded = False
+
+
+def _section_modules():
+    """This package's modules named *_sections, by name (import order does not matter: each Section has its
+    own `order`), then SECTION_MODULES."""
+    own = sorted(f"{__name__}.{m.name}" for m in pkgutil.iter_modules(__path__) if m.name.endswith("_sections"))
+    return own + [m for m in SECTION_MODULES if m not in own]
 
 
 def _load_sections():
     global _loaded
     if not _loaded:
-        for m in SECTION_MODULES:
+        for m in _section_modules():
             try:
                 importlib.import_module(m)
             except ModuleNotFoundError as e:

@@ -390,7 +390,8 @@ def _emit_wheels(rows, ctx):
     return [("wheels.inertia_kg_m2", col("inertia_kg_m2")), ("wheels.axis", [x for a in axes for x in a]),
             ("wheels.max_torque_nm", col("max_torque_nm")), ("wheels.max_speed_rad_s", col("max_speed_rpm", RPM)),
             ("wheels.visc_nms", col("viscous_nm_s")), ("wheels.coulomb_nm", col("coulomb_nm")),
-            ("wheels.speed0_rad_s", col("speed0_rpm", RPM))]
+            ("wheels.speed0_rad_s", col("speed0_rpm", RPM)), ("wheels.speed_kp_nms", col("speed_kp_nms")),
+            ("wheels.speed_ki_nm", col("speed_ki_nm"))]
 
 
 WHEELS = register_section(Section("wheels", [
@@ -401,9 +402,15 @@ WHEELS = register_section(Section("wheels", [
     Field("viscous_nm_s", "float", "N m s", 0.0, (0.0, 1.0)),
     Field("coulomb_nm", "float", "N m", 0.0, (0.0, 1.0)),
     Field("speed0_rpm", "float", "rpm", 0.0),
+    Field("speed_kp_nms", "float", "N m per rad/s", 0.0, (0.0, 1e3),
+          doc="the wheel electronics' speed loop, proportional gain (ACTUATOR wheel_mode = speed); 0 with "
+              "speed_ki_nm 0: the wheel takes torque commands only"),
+    Field("speed_ki_nm", "float", "N m per rad of integrated speed error", 0.0, (0.0, 1e3),
+          doc="speed loop integral gain (conditional integration: held while the motor torque saturates)"),
 ], emit=_emit_wheels, array=True, order=51, doc="reaction wheels ([[wheels]], one table per wheel)"))
 
-_FRAMES = {"body": 0, "eci": 1, "lvlh": 2}   # CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH (chl/config.h)
+# CHL_FRAME_BODY, _ECI, _LVLH, _ECEF (chl/config.h); ECEF = ITRS axes, the torque turns with the Earth
+_FRAMES = {"body": 0, "eci": 1, "lvlh": 2, "ecef": 3}
 
 
 def _emit_ext(rows, ctx):

@@ -13,7 +13,7 @@ import numpy as np
 
 from classhil._cffi import load
 
-FRAMES = {"body": 0, "eci": 1, "lvlh": 2}   # CHL_FRAME_BODY, CHL_FRAME_ECI, CHL_FRAME_LVLH (chl/config.h)
+FRAMES = {"body": 0, "eci": 1, "lvlh": 2, "ecef": 3}   # CHL_FRAME_BODY, _ECI, _LVLH, _ECEF (chl/config.h)
 _TORQUE_FIELDS = {"gg": "T_gg", "aero": "T_aero", "srp": "T_srp", "residual": "T_residual", "mtq": "T_mtq",
                   "wheels": "T_wheels", "ext": "T_ext", "total": "T_total"}
 
@@ -194,6 +194,17 @@ class Simulation:
     def set_wheel(self, i: int, torque_nm: float) -> None:
         if _lib.chl_sim_set_wheel(self._sim, int(i), float(torque_nm)) != 0:
             raise ValueError(f"set_wheel: no wheel {i} (the configuration has {self._cfg.n_wheels}) or bad value")
+
+    def set_wheel_speed(self, i: int, speed_rad_s: float) -> None:
+        """Wheel i in speed mode: its PI loop (wheels.speed_kp_nms, speed_ki_nm) drives it to speed_rad_s
+        relative to the body; set_wheel (a torque) ends speed mode."""
+        if _lib.chl_sim_set_wheel_speed(self._sim, int(i), float(speed_rad_s)) != 0:
+            n = self._cfg.n_wheels
+            w = self._cfg.wheel[i] if 0 <= i < n else None
+            why = (f"no wheel {i} (the configuration has {n})" if w is None else
+                   "wheels.speed_kp_nms and speed_ki_nm are 0 (no speed loop)" if w.speed_kp == 0 and w.speed_ki == 0
+                   else f"|{speed_rad_s}| rad/s is beyond wheels.max_speed_rad_s[{i}] = {w.max_speed:g}")
+            raise ValueError(f"set_wheel_speed: {why}")
 
     def set_external_torque(self, torque_nm, frame: str = "body") -> None:
         if frame not in FRAMES:

@@ -22,6 +22,10 @@ typedef struct {
     double c_visc;        /* viscous friction, N m s */
     double c_coulomb;     /* Coulomb friction, N m */
     double speed0;        /* initial speed relative to the body, rad/s */
+    /* the wheel electronics' own speed loop (ACTUATOR wheel_mode = speed), a discrete PI at the step rate as
+     * in a wheel's digital controller: 0 and 0 = this wheel takes torque commands only */
+    double speed_kp;      /* N m per rad/s */
+    double speed_ki;      /* N m per rad (per rad/s of error, per second) */
 } chl_wheel_t;
 
 /* Applied dipole (body) of the coils: sum over coils that are on of clamp(cmd, +-max) * axis. */
@@ -29,5 +33,9 @@ void chl_coils_dipole(const chl_coil_t *c, int n, const double *cmd, const unsig
 /* Net axial torque on a wheel (motor torque clamped to +-max_torque, zero if it would push |speed| past
  * max_speed, minus viscous and Coulomb friction). speed is relative to the body (rad/s). */
 double chl_wheel_torque(const chl_wheel_t *w, double cmd, double speed);
+/* Speed mode: the motor torque command of the wheel's PI speed loop for reference ref (rad/s, relative to
+ * the body) at measured speed, held over the next dt s; *integ is the loop's integral of the error (rad),
+ * advanced only while the command is not saturated (anti-windup by conditional integration). */
+double chl_wheel_speed_loop(const chl_wheel_t *w, double ref, double speed, double dt, double *integ);
 
 #endif /* CHL_ACTUATORS_H */

@@ -25,6 +25,7 @@
 #define CHL_FRAME_BODY 0
 #define CHL_FRAME_ECI  1
 #define CHL_FRAME_LVLH 2
+#define CHL_FRAME_ECEF 3   /* ITRS axes: the torque turns with the Earth (T_i = R_ei^T T_e at each step) */
 
 /* Software sensors (runs without an Arduino): truth in body axes through the firmware's sensor model. */
 #define CHL_SENSOR_MAG  0   /* B_b, SI: the model's unit is T (lsb in T per count) */
@@ -54,13 +55,16 @@ typedef struct {
                                _latency_us, _seed */
     char source[CHL_SENSOR_SOURCE_MAX + 1];  /* sensors.<name>_source: "" = software; else the classrt link
                                (links.<source>.*, role sensor_emulator) whose Arduino emulates it (enabled is then 0) */
-    int n_faults;           /* rows of the sensors.<name>_fault_* table */
+    int i2c_address;        /* sensors.<name>_i2c_address: the emulator's 7-bit I2C address, one of the chip's two
+                               strap addresses (0x1E/0x1C LIS3MDL, 0x6B/0x6A L3GD20H); 0 = as the board is strapped */
+    int n_faults;           /* rows of the sensors.<name>_fault_* table (a hardware-sourced sensor: sent to its
+                               link as FAULT frames, rt_core/app/hwsensors.c) */
     chl_sensor_fault_t fault[CHL_MAX_SENSOR_FAULTS];
 } chl_sensor_cfg_t;
 
 typedef struct {
     double t_start_s, duration_s;   /* applied for t_start <= t < t_start + duration (sim time) */
-    int frame;                      /* CHL_FRAME_BODY, CHL_FRAME_ECI or CHL_FRAME_LVLH */
+    int frame;                      /* CHL_FRAME_BODY, _ECI, _LVLH or _ECEF */
     double T[3];                    /* N m */
 } chl_ext_torque_t;
 

@@ -94,7 +94,10 @@ typedef struct {
     /* commands (zero-order hold) */
     double coil_cmd[CHL_MAX_COILS];
     unsigned char coil_on[CHL_MAX_COILS];
-    double wheel_cmd[CHL_MAX_WHEELS];
+    double wheel_cmd[CHL_MAX_WHEELS];            /* motor torque command, N m (speed mode: the loop's output) */
+    unsigned char wheel_speed_mode[CHL_MAX_WHEELS];
+    double wheel_ref[CHL_MAX_WHEELS];            /* speed mode: reference, rad/s relative to the body */
+    double wheel_integ[CHL_MAX_WHEELS];          /* speed mode: integral of the speed error, rad */
     int ext_frame;
     double ext_cmd[3];
     sm_state_t sensor[CHL_N_SENSORS];            /* software sensors (firmware/lib/sensor_model) */
@@ -122,7 +125,12 @@ int  chl_sim_status(const chl_sim_t *sim);
 int  chl_sim_set_coil(chl_sim_t *sim, int i, double dipole_am2, int on);
 /* Wheel i: commanded motor torque, N m (clamped to its max_torque). */
 int  chl_sim_set_wheel(chl_sim_t *sim, int i, double torque_nm);
-/* A persistent external torque (N m) in CHL_FRAME_BODY, _ECI or _LVLH, added to the scheduled ones. */
+/* Wheel i in speed mode: its own PI loop (wheels.speed_kp_nms, wheels.speed_ki_nm) drives it to speed_rad_s
+ * (relative to the body), the command recomputed at the start of every step from the speed then. CHL_E_ARG
+ * for a wheel without a speed loop (both gains 0) or |speed| above its max_speed. A torque command
+ * (chl_sim_set_wheel) ends speed mode; a new speed reference keeps the loop's integral. */
+int  chl_sim_set_wheel_speed(chl_sim_t *sim, int i, double speed_rad_s);
+/* A persistent external torque (N m) in CHL_FRAME_BODY, _ECI, _LVLH or _ECEF, added to the scheduled ones. */
 int  chl_sim_set_external_torque(chl_sim_t *sim, int frame, const double T[3]);
 /* Overwrites the attitude state (q normalised; returns CHL_E_RANGE for a zero quaternion) and
  * re-evaluates the torque fields at the new state. Wheel momenta are kept. */
