@@ -11,6 +11,7 @@
 #include "crt_sched.h"
 #include "crt_stats.h"
 #include "engine.h"
+#include "hwsensors.h"
 #include "links.h"
 #include "options.h"
 
@@ -31,6 +32,7 @@ typedef struct {
     char policy[32];
     uint64_t events_sent;
     int serial_opened;     /* opts.serial[0 .. serial_opened-1] are open */
+    crt_hw_t hw;           /* the sensors emulated on links: their faults' sending order and progress */
     /* real-time mode: the rings between the I/O thread and the real-time thread */
     crt_ring_t cmd_ring, out_ring;
     _Atomic int rt_stop, rt_done;
@@ -50,6 +52,14 @@ void crt_app_info(const crt_app_t *a, const char *fmt, ...);
 /* Initialises a->eng from a->cfg and the options (telemetry and truth rates, actuator timeout, the coils'
  * dipole per ampere), emitting through emit; the same for both modes. 0 or -1 with err. */
 int crt_app_start_engine(crt_app_t *a, crt_emit_fn emit, char *err, size_t errlen);
+
+/* Hardware-sourced sensors (hwsensors.c): SENSOR_CONFIG + FAULTs to link conn (or every open serial link),
+ * at the current simulation time, one info line per link configured (why: "at open", "after HELLO", ...);
+ * the FAULTs whose turn has come; crt_app_hw_init hooks the reopen of a serial port. I/O thread only. */
+void crt_app_hw_configure(crt_app_t *a, int conn, const char *why);
+void crt_app_hw_configure_all(crt_app_t *a, const char *why);
+void crt_app_hw_tick(crt_app_t *a);
+void crt_app_hw_init(crt_app_t *a);
 
 int crt_run_lockstep(crt_app_t *a);
 int crt_run_realtime(crt_app_t *a);

@@ -86,7 +86,7 @@ int crt_io_add_serial(crt_io_t *io, const char *name, const char *device, long b
     c->roles = CRT_DEST_ROLE(role);
     c->hello = 1;
     crt_link_sup_init(&c->sup, timeout_us, 0);
-    return 0;
+    return i;
 }
 
 int crt_io_open_log(crt_io_t *io, const char *path, char *err, size_t errlen)
@@ -156,6 +156,13 @@ void crt_io_send_to(crt_io_t *io, int conn, const uint8_t *frame, size_t len)
         queue(&io->c[conn], frame, len);
 }
 
+void crt_io_relay(crt_io_t *io, unsigned dest, int from, const uint8_t *frame, size_t len)
+{
+    for (int i = 0; i < CRT_MAX_CONN; i++)
+        if (i != from && io->c[i].used && (io->c[i].roles & dest))
+            queue(&io->c[i], frame, len);
+}
+
 void crt_io_nack(crt_io_t *io, int conn, const chp_frame_t *f, uint8_t reason, int32_t code, uint64_t t_us)
 {
     chp_nack_t n = {f->id, f->seq, reason, code};
@@ -203,6 +210,8 @@ static void reopen_serial(crt_io_t *io, int i)
     char err[200];
     c->fd = crt_serial_open(c->device, c->baud, err, sizeof err);
     c->reopen_at_ns = (uint64_t)(now + 1000000000LL);
+    if (c->fd >= 0 && io->on_open) /* an emulator behind it may have reset: it gets its configuration again */
+        io->on_open(io->ctx, i);
 }
 
 /* hup: poll reported POLLHUP. A raw tty with VMIN = VTIME = 0 returns 0 when it has no data, so for a

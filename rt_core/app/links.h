@@ -32,6 +32,7 @@ typedef struct {
 typedef struct crt_io crt_io_t;
 typedef void (*crt_frame_fn)(void *ctx, crt_io_t *io, int conn, const chp_frame_t *f);
 typedef void (*crt_linkev_fn)(void *ctx, int conn, int went_silent);
+typedef void (*crt_openev_fn)(void *ctx, int conn);
 
 struct crt_io {
     crt_conn_t c[CRT_MAX_CONN];
@@ -45,19 +46,23 @@ struct crt_io {
     uint8_t run_state;     /* CHP_RUN_STATE_*, in HEARTBEAT */
     crt_frame_fn on_frame;
     crt_linkev_fn on_link;
+    crt_openev_fn on_open;  /* a serial port reopened after a hang-up (NULL: nothing to do) */
     void *ctx;
 };
 
 void crt_io_init(crt_io_t *io, crt_frame_fn on_frame, crt_linkev_fn on_link, void *ctx);
 /* TCP endpoint; 0 or -1 with err. */
 int crt_io_listen(crt_io_t *io, const char *addr, int port, const char *token, char *err, size_t errlen);
-/* Serial link with a fixed role; 0 or -1 with err. */
+/* Serial link with a fixed role; its connection index, or -1 with err. */
 int crt_io_add_serial(crt_io_t *io, const char *name, const char *device, long baud, int role, uint64_t timeout_us,
                       char *err, size_t errlen);
 int crt_io_open_log(crt_io_t *io, const char *path, char *err, size_t errlen);
 /* Sends a whole frame to every connection holding one of the roles in dest (and logs it once). */
 void crt_io_send(crt_io_t *io, unsigned dest, const uint8_t *frame, size_t len);
 void crt_io_send_to(crt_io_t *io, int conn, const uint8_t *frame, size_t len);
+/* Queues a frame that was logged when it arrived on connection from (a relayed copy: not logged again) to
+ * every other connection holding one of the roles in dest. */
+void crt_io_relay(crt_io_t *io, unsigned dest, int from, const uint8_t *frame, size_t len);
 void crt_io_nack(crt_io_t *io, int conn, const chp_frame_t *f, uint8_t reason, int32_t code, uint64_t t_us);
 /* One round: accept, read and decode (on_frame per frame), write, heartbeat. */
 void crt_io_poll(crt_io_t *io, int timeout_ms);

@@ -60,6 +60,7 @@ static void on_step(crt_app_t *a, int conn, const chp_frame_t *f)
     int r = crt_engine_advance_to(&a->eng, target, &reached);
     uint8_t status = r == CRT_LS_E_PAST ? CHP_STEP_STATUS_IN_PAST
                      : chl_sim_status(&a->eng.sim) ? CHP_STEP_STATUS_SIM_ERROR : CHP_STEP_STATUS_OK;
+    crt_app_hw_tick(a); /* a later fault window of an emulated sensor, after the TRUTH that precedes it */
     step_reply(a, conn, reached, status);
     crt_engine_emit_state(&a->eng, CRT_DEST_TELEMETRY);
     crt_hist_add(&a->stats.compute, crt_now_ns() - t0);
@@ -98,7 +99,7 @@ static void on_frame(void *ctx, crt_io_t *io, int conn, const chp_frame_t *f)
         break;
     case CHP_HELMHOLTZ_STATUS_ID:
     case CHP_SENSOR_ID:
-        break; /* logged by the link layer; nothing to do in the physics */
+        break; /* logged by the link layer (an emulator's SENSOR is relayed by crt_session_common) */
     default:
         crt_io_nack(io, conn, f, CHP_NACK_REASON_UNKNOWN_MESSAGE, f->id, now);
     }

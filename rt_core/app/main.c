@@ -72,6 +72,7 @@ int main(int argc, char **argv)
     app.o = &opts;
     crt_stats_reset(&app.stats);
     crt_io_init(&app.io, NULL, crt_session_link_event, &app);
+    crt_app_hw_init(&app);
     char err[512];
     if (opts.config_path) {
         char *text = read_file(opts.config_path, err, sizeof err);

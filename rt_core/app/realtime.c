@@ -250,6 +250,7 @@ int crt_run_realtime(crt_app_t *a)
     while (a->started && !atomic_load(&a->rt_done)) {
         crt_io_poll(&a->io, 1);
         drain_out(a);
+        crt_app_hw_tick(a); /* later fault windows of emulated sensors, from this (the I/O) thread */
         crt_io_supervise(&a->io);
         if (a->stop)
             atomic_store(&a->rt_stop, 1);

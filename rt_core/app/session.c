@@ -38,8 +38,11 @@ int crt_app_load_config(crt_app_t *a, const char *text, char *err, size_t errlen
         return -1;
     if (crt_opts_parse_config(a->o, text, err, errlen) != 0)
         return -1;
+    if (crt_hw_check(&cfg, a->o, err, errlen) != 0) /* sensor sources name sensor_emulator links */
+        return -1;
     crt_opts_finish(a->o);
     a->cfg = cfg;
+    crt_hw_plan(&a->hw, &a->cfg);
     a->configured = 1;
     return 0;
 }
@@ -50,12 +53,14 @@ int crt_app_open_serial(crt_app_t *a)
     uint64_t timeout_us = (uint64_t)(a->o->link_timeout_s * 1e6);
     for (; a->serial_opened < a->o->n_serial; a->serial_opened++) {
         crt_serial_cfg_t *s = &a->o->serial[a->serial_opened];
-        if (crt_io_add_serial(&a->io, s->name, s->device, s->baud, s->role, timeout_us, err, sizeof err) != 0) {
+        int conn = crt_io_add_serial(&a->io, s->name, s->device, s->baud, s->role, timeout_us, err, sizeof err);
+        if (conn < 0) {
             fprintf(stderr, "classrt: links.%s: %s\n", s->name, err);
             a->serial_opened++;
             return -1;
         }
         crt_app_info(a, "link %s: %s at %ld baud as %s", s->name, s->device, s->baud, crt_role_name(s->role));
+        crt_app_hw_configure(a, conn, "at open");
     }
     return 0;
 }
@@ -137,7 +142,8 @@ static void on_config_chunk(crt_app_t *a, int conn, const chp_frame_t *f, uint64
     a->o->port = live.port;
     memcpy(a->o->token, live.token, sizeof live.token);
     a->io.run_state = CHP_RUN_STATE_CONFIGURED;
-    crt_app_open_serial(a); /* links named by the uploaded configuration */
+    crt_app_hw_configure_all(a, "after a CONFIG upload"); /* links open before it: the new sensor models */
+    crt_app_open_serial(a); /* links named by the uploaded configuration (configured as they open) */
     config_ack(a, conn, CHP_CONFIG_STATUS_COMPLETE, crc32_zlib((const uint8_t *)a->cfg_text, a->cfg_len), t);
     crt_app_info(a, "configuration uploaded (%u bytes)", (unsigned)a->cfg_len);
 }
@@ -177,6 +183,13 @@ static void on_hello(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *f,
     if (c->is_tcp)
         c->roles |= CRT_DEST_ROLE(h.role); /* a second HELLO adds a role (controller + fc) */
     c->hello = 1;
+    if (!c->is_tcp && (c->roles & (CRT_DEST_ROLE(CHP_ROLE_SENSOR_EMULATOR) | CRT_DEST_ROLE(CHP_ROLE_HELMHOLTZ)))) {
+        /* An Arduino says HELLO after every reset (opening the port resets an Uno): it has forgotten its
+         * configuration. Not answered: the sketches answer every HELLO, so an answer would start a ping-pong. */
+        crt_app_info(a, "%s: HELLO as %s", c->name, crt_role_name(h.role));
+        crt_app_hw_configure(a, conn, "after its HELLO");
+        return;
+    }
     chp_hello_t me;
     memset(&me, 0, sizeof me);
     me.protocol_version = CHP_PROTOCOL_VERSION;
@@ -221,6 +234,16 @@ int crt_session_common(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *
         on_config_chunk(a, conn, f, now_us);
         return 1;
     }
+    if (f->id == CHP_EXT_TORQUE_ID) { /* an unknown frame value is refused now, never queued */
+        chp_ext_torque_t x;
+        memset(&x, 0, sizeof x);
+        if (chp_ext_torque_decode(f, &x) != 0 || crt_ext_torque_frame(x.frame) < 0) {
+            crt_io_nack(io, conn, f, CHP_NACK_REASON_BAD_ARGUMENT, x.frame, now_us);
+            return 1;
+        }
+    }
+    if (crt_hw_relay(io, conn, f)) /* an emulator's SENSOR reading, on to the flight computer */
+        return 1;
     if (f->id == CHP_FAULT_ID) { /* hardware emulators apply it themselves; software sensors in the engine */
         uint8_t out[CHP_MAX_FRAME];
         int n = chp_encode(f->id, f->seq, f->time_us, f->payload, f->len, out, sizeof out);

@@ -74,7 +74,44 @@ def test_no_devices_and_faults_on_an_emulated_sensor():
     del d["devices"]
     with pytest.raises(ConfigError, match=r"^sensors\.mag\.source: .*such devices: none"):
         config.to_flat(d)
-    with pytest.raises(ConfigError, match=r"^sensors\.mag\.faults: scheduled faults are applied to the software"):
-        config.to_flat(_doc(source="ard_mag", faults=[{"kind": "dropout", "t_start_s": 1.0}]))
     with pytest.raises(ConfigError, match=r"^sensors\.mag\.source: got 3 "):
         config.to_flat(_doc(source=3))
+
+
+def test_faults_on_an_emulated_sensor_go_to_the_link():
+    """Scheduled faults of an Arduino-sourced sensor are emitted (classrt sends them as FAULT frames,
+    rt_core/app/hwsensors.c); the C reader accepts them on the sensor that is off because of its source,
+    and still refuses them on a software sensor that is simply off."""
+    flat = config.to_flat(_doc(source="ard_mag", faults=[{"kind": "dropout", "t_start_s": 1.0},
+                                                         {"kind": "stuck", "t_start_s": 2.0, "duration_s": 0.5}]))
+    assert _flat_value(flat, "sensors.mag_fault_kind") == ["[4.0, 1.0]"]
+    assert _flat_value(flat, "sensors.mag_fault_hold") == ["[0.0, 1.0]"]
+    cfg, err = ffi.new("chl_sim_config_t *"), ffi.new("char[512]")
+    assert lib.chl_config_parse(flat.encode(), cfg, err, 512) == 0, ffi.string(err).decode()
+    off = flat.replace('sensors.mag_source = "ard_mag"\n', "")
+    assert lib.chl_config_parse(off.encode(), cfg, err, 512) == lib.CHL_E_RANGE
+    assert ffi.string(err).decode().startswith("sensors.mag_fault_kind: faults scheduled on a disabled sensor")
+
+
+@pytest.mark.parametrize("addr,ok", [(0x1E, True), (0x1C, True), (0x6B, False), (0x1D, False)])
+def test_i2c_address_is_one_of_the_chips_strap_addresses(addr, ok):
+    d = _doc(source="ard_mag", i2c_address=addr)
+    if not ok:
+        with pytest.raises(ConfigError, match=r"^sensors\.mag\.i2c_address: got 0x.. \(expected 0x1e or 0x1c"):
+            config.to_flat(d)
+        return
+    flat = config.to_flat(d)
+    assert _flat_value(flat, "sensors.mag_i2c_address") == [str(addr)]
+    cfg, err = ffi.new("chl_sim_config_t *"), ffi.new("char[512]")
+    assert lib.chl_config_parse(flat.encode(), cfg, err, 512) == 0, ffi.string(err).decode()
+    # the C reader checks it too, naming the key
+    bad = flat.replace(f"sensors.mag_i2c_address = {addr}", "sensors.mag_i2c_address = 107")
+    assert lib.chl_config_parse(bad.encode(), cfg, err, 512) == lib.CHL_E_RANGE
+    assert ffi.string(err).decode().startswith("sensors.mag_i2c_address: must be 0x1E or 0x1C")
+
+
+def test_hardware_only_keys_name_the_key():
+    with pytest.raises(ConfigError, match=r"^sensors\.mag\.i2c_address: only for a sensor an Arduino emulates"):
+        config.to_flat(_doc(i2c_address=0x1E))
+    with pytest.raises(ConfigError, match=r"^sensors\.mag\.seed: got 4294967296 \(at most 4294967295"):
+        config.to_flat(_doc(source="ard_mag", seed=2**32))

@@ -28,12 +28,22 @@ def _fields(unit, lsb_default):
         Field("seed", "int", "", 1, (0, 2**53)),
         Field("source", "str", "", "software",
               doc="'software' (rt_core's model, SENSOR frames to the flight computer) or the name of a [[devices]] "
-                  "entry with role = 'sensor_emulator' (an Arduino emulates it from classrt's TRUTH frames)"),
+                  "entry with role = 'sensor_emulator' (an Arduino emulates it from classrt's TRUTH frames; classrt "
+                  "sends it this table's error model as SENSOR_CONFIG and its faults as FAULT frames)"),
+        Field("i2c_address", "int", "", None, (0, 127),
+              doc="Arduino-sourced only: the I2C address the emulated chip answers on, one of its two strap "
+                  "addresses (LIS3MDL 0x1E or 0x1C, L3GD20H 0x6B or 0x6A); default: as the board is strapped"),
     ]
 
 
+# the chip's two strap addresses (firmware/lib/lis3mdl, l3gd20h: SA1 high first)
+STRAP_ADDRESSES = {"mag": (0x1E, 0x1C), "gyro": (0x6B, 0x6A)}
+
+
 # Faults scheduled in the configuration ([[sensors.mag.faults]], [[sensors.gyro.faults]]), applied by rt_core's
-# chl_sim_step through the sensor model's fault API at their simulation times (codes: sensor_model.h SM_FAULT_*).
+# chl_sim_step through the sensor model's fault API at their simulation times (codes: sensor_model.h SM_FAULT_*),
+# or, for a sensor an Arduino emulates, sent to it by classrt as FAULT frames (rt_core/app/hwsensors.c; the same
+# model and windows; a later window of a kind is sent when the earlier one has ended).
 FAULT_KINDS = {"stuck": 1, "bias_step": 2, "noise_increase": 3, "dropout": 4}
 MAX_FAULTS = 8          # CHL_MAX_SENSOR_FAULTS (chl/config.h)
 
@@ -57,6 +67,7 @@ _PARAMS = {"stuck": {"value": False}, "bias_step": {"bias_step": True}, "noise_i
 
 
 def _fault_rows(name, unit, si, rows, enabled):
+    """enabled: the software sensor is on, or an Arduino emulates the sensor (the faults go to it)."""
     key = f"sensors.{name}.faults"
     if rows and not enabled:
         raise ConfigError(key, f"faults scheduled on a disabled sensor (set sensors.{name}.enabled = true)")
@@ -118,16 +129,29 @@ def _source(name, t, ctx):
     if src not in emus:
         raise ConfigError(f"sensors.{name}.source", f"got {src!r}: {why} (expected 'software' or the name of a "
                           f"[[devices]] entry with role = \"sensor_emulator\"; such devices: {', '.join(emus) or 'none'})")
-    if t["faults"]:
-        raise ConfigError(f"sensors.{name}.faults", f"scheduled faults are applied to the software sensor only; this "
-                          f"sensor is emulated on [[devices]] {src!r} (inject faults there with FAULT frames, or set "
-                          "source = 'software')")
     return src
+
+
+def _hardware_only(name, t, src):
+    """What an Arduino-sourced sensor needs beyond the software one: the I2C address one of the chip's strap
+    addresses, and a seed SENSOR_CONFIG can carry (32 bits)."""
+    addr = t["i2c_address"]
+    if addr is not None and src == "software":
+        raise ConfigError(f"sensors.{name}.i2c_address", "only for a sensor an Arduino emulates (source = the name "
+                          "of a [[devices]] entry with role = \"sensor_emulator\")")
+    allowed = STRAP_ADDRESSES[name]
+    if addr is not None and addr not in allowed:
+        raise ConfigError(f"sensors.{name}.i2c_address", f"got {addr:#04x} (expected {allowed[0]:#04x} or "
+                          f"{allowed[1]:#04x}, the chip's two strap addresses)")
+    if src != "software" and t["seed"] > 0xFFFFFFFF:
+        raise ConfigError(f"sensors.{name}.seed", f"got {t['seed']} (at most 4294967295 for a sensor an Arduino "
+                          "emulates: SENSOR_CONFIG carries a 32-bit seed)")
 
 
 def _emit_one(name, sec, unit, si, v, ctx):
     t = sec.check_table(f"sensors.{name}", v)
     src = _source(name, t, ctx)
+    _hardware_only(name, t, src)
     if src != "software":
         # emulated by an Arduino: the software sensor stays off (no SENSOR frames from rt_core to the flight
         # computer); its parameters are still emitted, and sensors.<name>_source names the link
@@ -139,14 +163,15 @@ def _emit_one(name, sec, unit, si, v, ctx):
             raise ConfigError(f"sensors.{name}.{k}", "must be >= 0")
     odr_us = 0 if t["odr_hz"] == 0 else int(round(1e6 / t["odr_hz"]))
     p = f"sensors.{name}_"
-    faults = _fault_rows(name, unit, si, t["faults"], t["enabled"])
+    faults = _fault_rows(name, unit, si, t["faults"], t["enabled"] or src != "software")
     return _emit_faults(p, faults) + [(p + "enabled", t["enabled"]), (p + "lsb", t[f"lsb_{unit}"] * si),
             (p + "count_range", [float(t["count_min"]), float(t["count_max"])]),
             (p + "bias", [x * si for x in t[f"bias_{unit}"]]), (p + "scale", t["scale"]),
             (p + "misalign", [x for row in t["misalign"] for x in row]),
             (p + "noise_std", [x * si for x in t[f"noise_std_{unit}"]]),
             (p + "odr_us", odr_us), (p + "latency_us", int(round(t["latency_ms"] * 1e3))), (p + "seed", t["seed"])] \
-        + ([(p + "source", src)] if src != "software" else [])
+        + ([(p + "source", src)] if src != "software" else []) \
+        + ([(p + "i2c_address", t["i2c_address"])] if t["i2c_address"] is not None else [])
 
 
 def _emit(v, ctx):
