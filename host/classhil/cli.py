@@ -22,7 +22,8 @@ def _cmd_validate(args):
 
 def _cmd_run(args):
     from classhil.run.runner import run
-    summary = run(args.config, out=args.out, lockstep=not args.realtime, target=args.target,
+    lockstep = True if args.lockstep else False if args.realtime else None   # None: the configuration's default
+    summary = run(args.config, out=args.out, lockstep=lockstep, target=args.target,
                   duration_s=args.duration, quiet=args.quiet, plots=not args.no_plots,
                   classrt=args.classrt, rate=args.rate)
     return EXIT_INTERRUPTED if summary.get("interrupted") else EXIT_OK
@@ -93,8 +94,10 @@ def build_parser():
     s = sub.add_parser("run", help="run a configuration (classrt + flight computer), log and plot it")
     s.add_argument("config")
     m = s.add_mutually_exclusive_group()
-    m.add_argument("--lockstep", action="store_true", help="simulation time driven by the emulator (default)")
-    m.add_argument("--realtime", action="store_true", help="wall-clock pacing (hardware in the loop)")
+    m.add_argument("--lockstep", action="store_true", help="simulation time driven by the emulator (the default, "
+                   "except with fsw.kind = \"external\", which only runs in real time)")
+    m.add_argument("--realtime", action="store_true", help="wall-clock pacing (hardware in the loop; the default "
+                   "and the only mode with an external flight computer)")
     s.add_argument("--target", default="local", help="local (default) or ssh://user@host[:port]")
     s.add_argument("--duration", type=parse_duration, help="override simulation.duration (s, min or h)")
     s.add_argument("--out", help="run directory (default runs/<config name>)")

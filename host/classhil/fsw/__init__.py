@@ -6,5 +6,6 @@
     onboard    the flight computer's own SGP4 orbit and IGRF field
     emulator   FlightComputer: runs the cycle event by event against a link
     links      the in-process link (classhil.core.Simulation); classrt's are in classhil.run
-    process    `python -m classhil.fsw`: the emulator as its own process, talking TCP to classrt
+    serial_fc  the emulator as an external flight computer on a serial port (fc link of classrt)
+    process    `python -m classhil.fsw`: the emulator as its own process (TCP to classrt, or --serial)
 """

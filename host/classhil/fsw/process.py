@@ -1,9 +1,15 @@
-"""The flight-computer emulator as its own process: `python -m classhil.fsw --connect HOST:PORT --config RUN.toml`.
+"""The flight-computer emulator as its own process, in one of two roles:
 
-It connects to classrt as a flight computer does in lockstep (HELLO as controller, then as fc), starts the run,
-advances simulation time event by event with STEP (or, with --realtime, follows classrt's clock), reads the
-software sensors' SENSOR frames, sends ACTUATOR frames, and stops the run at the end. Its own frames go to
---log (append-only), its cycle records to --csv, and a short result to --result (JSON).
+  python -m classhil.fsw --connect HOST:PORT --config RUN.toml     (started by `classhil run`, fsw.kind = "emulator")
+    It connects to classrt over TCP as controller and fc (HELLO twice), starts the run, advances simulation
+    time event by event with STEP (or, with --realtime, follows classrt's clock), reads the software sensors'
+    SENSOR frames, sends ACTUATOR frames, and stops the run at the end.
+  python -m classhil.fsw --serial PORT [--baud B] --config RUN.toml     (fsw.kind = "external": a stand-in)
+    It is an external flight computer on a serial port (fsw/serial_fc.py): it answers HELLO as fc, takes
+    simulation time from classrt's SENSOR frames, runs the same CAPSat cycle in real time, never controls
+    the run, and exits when classrt stops sending (or at --duration).
+Both read their parameters from the [fsw] section of RUN.toml. Their own frames go to --log (append-only), the
+cycle records to --csv, and a short result to --result (JSON).
 Exit status: 0 done, 130 interrupted (SIGINT/SIGTERM: the run is stopped cleanly), 1 link or run error,
 2 bad configuration.
 """
@@ -31,12 +37,14 @@ class FswCsv:
         self.f.close()
 
 
-def flight_computer(rc, link):
-    """The emulator of a checked run configuration, with its own on-board orbit and field model."""
+def flight_computer(rc, link, params=None, t0_s=0.0):
+    """The emulator of a checked run configuration, with its own on-board orbit and field model.
+    params: the emulator's parameters (default rc.fsw; an external stand-in passes rc.emulator_params())."""
     from .emulator import FlightComputer
     from .onboard import OnboardModel
-    ob = OnboardModel(*rc.tle, rc.start_jd, igrf_model=rc.fsw.igrf_model, opsmode=rc.values["orbit"]["opsmode"])
-    return FlightComputer(link, rc.fsw, reference=ob)
+    params = params or rc.fsw
+    ob = OnboardModel(*rc.tle, rc.start_jd, igrf_model=params.igrf_model, opsmode=rc.values["orbit"]["opsmode"])
+    return FlightComputer(link, params, reference=ob, t0_s=t0_s)
 
 
 def result_of(fc, interrupted=False, error=None):
@@ -68,44 +76,69 @@ def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
-def main(argv=None):
+def _parse(argv):
     ap = argparse.ArgumentParser(prog="python -m classhil.fsw", description=__doc__.split("\n")[0])
-    ap.add_argument("--connect", required=True, help="classrt's TCP endpoint, HOST:PORT")
+    where = ap.add_mutually_exclusive_group(required=True)
+    where.add_argument("--connect", help="classrt's TCP endpoint, HOST:PORT (the emulator as controller + fc)")
+    where.add_argument("--serial", metavar="PORT", help="a serial port: the emulator as an external flight computer")
+    ap.add_argument("--baud", type=int, default=None, help="--serial: bit/s (default: the config's fc device, "
+                    "else 115200)")
     ap.add_argument("--config", required=True, help="the run configuration (TOML)")
     ap.add_argument("--duration", type=float, help="override the run length (s)")
-    ap.add_argument("--realtime", action="store_true", help="follow classrt's real-time clock instead of STEP")
+    ap.add_argument("--realtime", action="store_true", help="--connect: follow classrt's real-time clock instead of STEP")
+    ap.add_argument("--wait", type=float, default=600.0, help="--serial: seconds to wait for the run to begin "
+                    "(the first SENSOR frame; default 600)")
+    ap.add_argument("--silence", type=float, default=3.0, help="--serial: the run is over after this many "
+                    "seconds without a SENSOR frame (default 3)")
     ap.add_argument("--csv", help="cycle records (CSV)")
     ap.add_argument("--log", help="append-only log of every frame this flight computer sent and received")
     ap.add_argument("--result", help="JSON summary of the emulator's run")
-    a = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _fc_baud(rc):
+    """The baud rate of the configuration's fc link (the rate classrt opens its end at)."""
+    from classhil.config.host_sections import DEFAULT_BAUD
+    for d in rc.values["devices"]:
+        if d["role"] == "fc" and d["name"] == rc.values["fsw"].get("port"):
+            return d["baud"]
+    return DEFAULT_BAUD["fc"]
+
+
+def main(argv=None):
+    a = _parse(argv)
     from classhil.config import ConfigError
-    from classhil.run.classrt_link import ClassrtLink, RealtimeLink
     from classhil.run.configure import load_run_config
     from classhil.run.rundir import AppendLog
-    from classhil.run.session import Session, SessionError, SocketStream
-    from .links import SensorScale
     try:
         rc = load_run_config(a.config, a.duration)
-        if rc.fsw is None:
-            raise ConfigError("fsw.kind", "this configuration has no flight-computer emulator (kind = \"emulator\")")
-        host, _, port = a.connect.rpartition(":")
-        port = int(port)
+        if a.serial:
+            params = rc.emulator_params()
+            baud = a.baud or _fc_baud(rc)
+            if baud <= 0:
+                raise ValueError(f"--baud {baud}: must be > 0")
+        else:
+            if rc.fsw is None:
+                raise ConfigError("fsw.kind", "this configuration has no flight-computer emulator (kind = \"emulator\"); "
+                                  "an external one runs with --serial PORT")
+            params, baud = rc.fsw, None
+            host, _, port = a.connect.rpartition(":")
+            port = int(port)
     except (ConfigError, ValueError) as e:
         print(f"classhil.fsw: error: {e}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, _sigterm)
     log = AppendLog(a.log) if a.log else None
     csv = FswCsv(a.csv) if a.csv else None
-    fc, status, interrupted, error = None, 0, False, None
-    session = None
+    on_cycle = (lambda f: csv.write(f.records[-1])) if csv else None
+    state = {"fc": None, "session": None, "link": None}
+    status, interrupted, error, extra = 0, False, None, {}
+    from classhil.run.session import SessionError
     try:
-        session = _connect(Session, SocketStream, SessionError, host, port, log)
-        session.start(lockstep=not a.realtime)
-        scale = SensorScale(rc.mag_lsb_t, rc.gyro_lsb_rad_s)
-        period = rc.values["telemetry"]["state_period_s"]
-        link = (RealtimeLink if a.realtime else ClassrtLink)(session, scale, period)
-        fc = flight_computer(rc, link)
-        fc.run_until(rc.duration_s, (lambda f: csv.write(f.records[-1])) if csv else None)
+        if a.serial:
+            extra = _run_serial(a, rc, params, baud, log, on_cycle, state)
+        else:
+            _run_tcp(a, rc, host, port, log, on_cycle, state)
     except KeyboardInterrupt:
         status, interrupted = 130, True
     except (SessionError, OSError) as e:
@@ -114,14 +147,66 @@ def main(argv=None):
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C must not cut the clean-up short
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        session = state["session"]
         if session is not None:
-            session.stop()
+            try:
+                if a.serial:                         # not the controller: coils off, never STOP
+                    if state["link"] is not None:
+                        state["link"].all_off()
+                else:
+                    session.stop()
+            except (SessionError, OSError):
+                pass
             session.close()
         if a.result:
+            res = result_of(state["fc"], interrupted, error)
+            if state["link"] is not None:
+                ln = state["link"]
+                res.update({"fsw_sensor_frames": ln.n_sensor, "fsw_hello_answers": ln.n_hello,
+                            "fsw_actuator_frames": ln.n_actuator, "fsw_nacks": len(ln.nacks)})
+            res.update(extra)
             with open(a.result, "w") as f:
-                json.dump(result_of(fc, interrupted, error), f, indent=2)
+                json.dump(res, f, indent=2)
         if csv:
             csv.close()
         if log:
             log.close()
     return status
+
+
+def _run_tcp(a, rc, host, port, log, on_cycle, state):
+    from classhil.run.classrt_link import ClassrtLink, RealtimeLink
+    from classhil.run.session import Session, SessionError, SocketStream
+    from .links import SensorScale
+    session = state["session"] = _connect(Session, SocketStream, SessionError, host, port, log)
+    session.start(lockstep=not a.realtime)
+    scale = SensorScale(rc.mag_lsb_t, rc.gyro_lsb_rad_s)
+    period = rc.values["telemetry"]["state_period_s"]
+    link = (RealtimeLink if a.realtime else ClassrtLink)(session, scale, period)
+    fc = state["fc"] = flight_computer(rc, link)
+    fc.run_until(rc.duration_s, on_cycle)
+
+
+def _run_serial(a, rc, params, baud, log, on_cycle, state):
+    """The emulator as an external flight computer: serve the link until the run begins (answering the
+    host's probe), run cycles in real time, stop when classrt goes quiet or at the run's duration."""
+    from classhil.run.session import Session, SerialStream
+    from .links import SensorScale
+    from .serial_fc import RunEnded, SerialFcLink
+    session = state["session"] = Session(SerialStream(a.serial, baud), log=log.write if log else None,
+                                         name="classhil-fsw")
+    link = state["link"] = SerialFcLink(session, SensorScale(rc.mag_lsb_t, rc.gyro_lsb_rad_s), baud,
+                                        silence_s=a.silence, wait_s=a.wait)
+    print(f"classhil.fsw: external flight computer on {a.serial} at {baud} baud; waiting for the run", file=sys.stderr)
+    link.wait_start()
+    from .schedule import cycle_events
+    t0 = link.first_cycle_start(params.timing.t_cycle_s, cycle_events(params.timing)[0].t_s)
+    print(f"classhil.fsw: run started (t = {link.t:.3f} s); first cycle at {t0:g} s", file=sys.stderr)
+    fc = state["fc"] = flight_computer(rc, link, params, t0_s=t0)
+    try:
+        fc.run_until(rc.duration_s, on_cycle)
+        end = "duration reached"
+    except RunEnded as e:
+        end = str(e)
+    print(f"classhil.fsw: {end}; {len(fc.records)} cycles, {link.n_sensor} SENSOR frames", file=sys.stderr)
+    return {"fsw_end": end, "fsw_first_cycle_s": t0}

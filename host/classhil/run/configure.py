@@ -3,6 +3,10 @@
 Everything the run needs is derived here: the canonical flat text for classrt (with the lockstep
 keys the emulator needs), the flight-computer emulator's parameters, and the on-board model inputs.
 Each problem raises ConfigError naming the key.
+
+fsw.kind = "external": the host only checks that fsw.port names an fc [[devices]] link; the [fsw]
+emulator fields describe the flight computer at the other end when the emulator stands in for it
+(`python -m classhil.fsw --serial PORT --config RUN.toml`), which builds them with emulator_params().
 """
 import math
 import tomllib
@@ -33,6 +37,13 @@ class RunConfig:
     gyro_lsb_rad_s: float
     tle: tuple
     start_jd: tuple
+
+    def emulator_params(self):
+        """The emulator's parameters from [fsw], whatever fsw.kind says (the stand-in for an external
+        flight computer reads the same file); ConfigError if the configuration cannot run it."""
+        if self.fsw is not None:
+            return self.fsw
+        return _fsw_params(self.values["fsw"], self.values, self.flat, self.dt_s)
 
     def describe(self):
         fc = {"emulator": f"flight-computer emulator, mode {self.fsw.mode}" if self.fsw else "",
@@ -82,15 +93,17 @@ def load_run_config(path, duration_s=None):
     fsw = None
     if f["kind"] == "emulator":
         fsw = _fsw_params(f, v, flat, dt)
-        if not any(ln.startswith("rt.actuator_timeout_s") for ln in flat.splitlines()):
-            # coils are commanded only when they switch, up to a cycle apart: classrt's safety timeout
-            # (which zeroes actuators of a silent flight computer) must allow for that
-            flat += f"rt.actuator_timeout_s = {f['t_cycle_s'] + 1.0!r}\n"
     elif f["kind"] == "external":
         names = [d["name"] for d in v["devices"] if d["role"] == "fc"]
         if f["port"] not in names:
             raise ConfigError("fsw.port", f"got {f['port']!r}: name a [[devices]] entry with role = \"fc\" "
                               f"(fc devices: {', '.join(names) or 'none'})")
+    if f["kind"] != "none" and not any(ln.startswith("rt.actuator_timeout_s") for ln in flat.splitlines()):
+        # a CAPSat-like flight computer (the emulator, or the external one [fsw] describes) commands the coils
+        # only when they switch, up to a cycle apart (0.5 s apart even while they are held on): classrt's
+        # safety timeout (which zeroes the actuators of a silent flight computer, 0.5 s by default) must
+        # allow for that
+        flat += f"rt.actuator_timeout_s = {f['t_cycle_s'] + 1.0!r}\n"
     return RunConfig(path=p, text=text, doc=doc, values=v, flat=flat, duration_s=float(dur), dt_s=float(dt),
                      fsw_kind=f["kind"], fsw=fsw, mag_lsb_t=_flat_value(flat, "sensors.mag_lsb") or 0.0,
                      gyro_lsb_rad_s=_flat_value(flat, "sensors.gyro_lsb") or 0.0, tle=tle, start_jd=tuple(start))

@@ -29,9 +29,11 @@ def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
-def run(config_path, out=None, lockstep=True, target="local", duration_s=None, quiet=False, plots=True,
+def run(config_path, out=None, lockstep=None, target="local", duration_s=None, quiet=False, plots=True,
         classrt=None, rate=1.0):
+    """lockstep: True, False (real time) or None: lockstep, except real time with an external flight computer."""
     rc = load_run_config(config_path, duration_s)
+    lockstep = _run_mode(rc, lockstep, target)
     t = tg.Target("inprocess") if target == "inprocess" else tg.parse_target(target)
     exe = classrt or (tg.default_classrt() if t.kind == "local" else "classrt")
     if t.kind == "local" and not (os.path.isfile(exe) and os.access(exe, os.X_OK)):
@@ -110,6 +112,19 @@ def run(config_path, out=None, lockstep=True, target="local", duration_s=None, q
 
 
 # --------------------------------------------------------------------------- classrt
+def _run_mode(rc, lockstep, target):
+    """An external flight computer runs on its own clock: only real time can pace it."""
+    if rc.fsw_kind != "external":
+        return True if lockstep is None else bool(lockstep)
+    if lockstep:
+        raise ValueError('fsw.kind = "external": a real flight computer runs on its own clock and lockstep cannot '
+                         'pace it; run it with --realtime')
+    if target == "inprocess":
+        raise ValueError('fsw.kind = "external": the flight computer is on a serial link of classrt; the in-process '
+                         'loop has none (use --target local or ssh://...)')
+    return False
+
+
 def _check_devices(rc, t):
     """Every [[devices]] port must exist and answer HELLO with the configured role before anything
     starts (classrt would otherwise run without it). Remote ports are checked for existence over ssh."""
@@ -128,7 +143,11 @@ def _check_devices(rc, t):
             raise ValueError(f"{key}: no serial port {d['port']} (`classhil devices` lists the ports present)")
         ans = probe(d["port"], d["baud"], timeout_s=2.5)
         if not ans["ok"]:
-            raise ValueError(f"{key}: {d['port']}: {ans['answer']}")
+            hint = ""
+            if ans["answer"].startswith("no answer"):
+                hint = (f" (expected a HELLO from the {d['role']} at devices[{i}].baud = {d['baud']}: is it "
+                        "connected, powered and running its classhil link?)")
+            raise ValueError(f"{key}: {d['port']}: {ans['answer']}{hint}")
         if ans.get("role") != d["role"]:
             raise ValueError(f"{key}: {d['port']} answers as {ans.get('role')} '{ans.get('name')}', "
                              f"but devices[{i}].role is {d['role']}")

@@ -1,4 +1,4 @@
-"""A protocol session with classrt over a byte stream (TCP socket, or ssh's stdio forward).
+"""A protocol session with classrt over a byte stream (TCP socket, ssh's stdio forward, or a serial port).
 
 The host is the controller and, when the flight-computer emulator runs, also the fc link (a second
 HELLO adds the role). Every frame received and sent is handed to `log` as raw bytes (the run
@@ -57,6 +57,49 @@ class SocketStream:
             pass
 
 
+class SerialStream:
+    """A serial port (a USB-serial adapter, a UART, a pty) as a byte stream, raw 8N1, no flow control.
+
+    Same interface as SocketStream: recv(timeout) returns the bytes that arrived (None after
+    timeout_s of silence). A serial line has no end of stream: a hang-up (the device unplugged, the
+    other end of a pty closed) raises SessionError, silence is only silence.
+    """
+
+    def __init__(self, path, baud=115200):
+        import serial
+        try:
+            # timeout=0: non-blocking reads; the wait is done in recv with select
+            self.ser = serial.Serial(path, baudrate=int(baud), timeout=0, write_timeout=2.0)
+        except (serial.SerialException, OSError, ValueError) as e:
+            why = getattr(e, "strerror", None) or str(e)
+            raise SessionError(f"cannot open serial port {path} at {baud} baud: {why}") from e
+        self.path, self.baud = path, int(baud)
+        self._serial = serial
+
+    def send(self, data):
+        try:
+            self.ser.write(data)
+        except self._serial.SerialException as e:
+            raise SessionError(f"{self.path}: write failed: {e}") from e
+
+    def recv(self, timeout_s):
+        import select
+        try:
+            r, _, _ = select.select([self.ser.fileno()], [], [], max(0.0, timeout_s))
+            if not r:
+                return None
+            data = self.ser.read(max(1, self.ser.in_waiting))
+        except (self._serial.SerialException, OSError) as e:
+            raise SessionError(f"{self.path}: the serial link hung up ({e})") from e
+        return data or None
+
+    def close(self):
+        try:
+            self.ser.close()
+        except (self._serial.SerialException, OSError):
+            pass
+
+
 class Session:
     def __init__(self, stream, log=None, name="classhil"):
         self.stream, self.log, self.name = stream, log, name
@@ -72,6 +115,8 @@ class Session:
         self.rx_ok = 0
         self._t_boot = time.monotonic()
         self._t_sent = 0.0
+        self.keepalive = False      # HEARTBEAT when idle even without a peer HELLO (a flight computer's link)
+        self.run_state = "running"  # the state our HEARTBEATs announce
 
     # --- sending ------------------------------------------------------------------------------
     def send(self, msg, time_us=0):
@@ -86,8 +131,8 @@ class Session:
     def heartbeat_if_due(self):
         """classrt supervises the links that drive the run (lost after 3 s of silence): one HEARTBEAT
         a second while nothing else is sent (real time between coil commands, a slow host)."""
-        if time.monotonic() - self._t_sent >= 1.0 and self.peer is not None:
-            self.send(P.HEARTBEAT(state=int(P.ENUMS["run_state"]["running"]),
+        if time.monotonic() - self._t_sent >= 1.0 and (self.peer is not None or self.keepalive):
+            self.send(P.HEARTBEAT(state=int(P.ENUMS["run_state"][self.run_state]),
                                   uptime_ms=int((time.monotonic() - self._t_boot) * 1000) & 0xFFFFFFFF,
                                   rx_ok=self.rx_ok & 0xFFFFFFFF, rx_rejected=self.bad_frames & 0xFFFFFFFF))
 
@@ -119,6 +164,14 @@ class Session:
         if self.log:
             self.log(raw)
         return raw
+
+    def next_frame(self, timeout_s):
+        """The next raw frame (logged), or None after timeout_s; HEARTBEATs go out while waiting."""
+        return self._next(time.monotonic() + timeout_s)
+
+    def decode(self, raw):
+        """A raw frame's message, or None if it does not decode (counted in bad_frames)."""
+        return self._decode(raw)
 
     def _decode(self, raw):
         msgs = self._dec.feed(raw)
