@@ -95,9 +95,10 @@ def build_parser():
     s.add_argument("config")
     m = s.add_mutually_exclusive_group()
     m.add_argument("--lockstep", action="store_true", help="simulation time driven by the emulator (the default, "
-                   "except with fsw.kind = \"external\", which only runs in real time)")
+                   "except with hardware on a serial link: an external flight computer or any [[devices]], "
+                   "which only run in real time)")
     m.add_argument("--realtime", action="store_true", help="wall-clock pacing (hardware in the loop; the default "
-                   "and the only mode with an external flight computer)")
+                   "and the only mode with an external flight computer or [[devices]])")
     s.add_argument("--target", default="local", help="local (default) or ssh://user@host[:port]")
     s.add_argument("--duration", type=parse_duration, help="override simulation.duration (s, min or h)")
     s.add_argument("--out", help="run directory (default runs/<config name>)")

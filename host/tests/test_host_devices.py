@@ -159,3 +159,28 @@ def test_run_with_a_device_of_the_wrong_role_starts_nothing(device, tmp_path, ca
     assert main(["run", str(_external(tmp_path, device.path, role="fc")), "--out", str(out), "-q"]) == 2
     err = capsys.readouterr().err
     assert "answers as sensor_emulator 'arduino_mag'" in err and "role is fc" in err and not out.exists()
+
+
+def _with_sensor_board(tmp_path):
+    """The detumble example (built-in emulator) with its magnetometer emulated by an Arduino."""
+    text = BASE.replace("[sensors.mag]\nenabled = true\n", '[sensors.mag]\nenabled = true\nsource = "magboard"\n')
+    assert 'source = "magboard"' in text
+    text += '\n[[devices]]\nname = "magboard"\nport = "/dev/ttyclasshil-none"\nrole = "sensor_emulator"\n'
+    p = tmp_path / "board.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("make", [_external, _with_sensor_board])
+def test_hardware_on_a_link_refuses_lockstep_before_anything_starts(make, tmp_path, capsys):
+    """Hardware runs on its own clock: --lockstep (which would race ahead of it) is refused, naming what is
+    in the loop and what to do; without a mode flag such a run is real time (it gets as far as the port)."""
+    cfg = make(tmp_path, "/dev/ttyclasshil-none") if make is _external else make(tmp_path)
+    out = tmp_path / "run"
+    assert main(["run", str(cfg), "--lockstep", "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "lockstep cannot pace it" in err and "--realtime" in err and not out.exists()
+    assert ('fsw.kind = "external"' in err) if make is _external else ('devices[0] ("magboard", sensor_emulator)' in err)
+    assert main(["run", str(cfg), "--out", str(out), "-q"]) == 2          # default: real time, probes the port
+    err = capsys.readouterr().err
+    assert "devices[0].port" in err and "/dev/ttyclasshil-none" in err and not out.exists()

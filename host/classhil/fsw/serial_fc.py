@@ -20,10 +20,9 @@ import math
 import time
 
 from classhil import protocol as P
+from classhil.run.classrt_link import FcIo
 from classhil.run.session import SessionError
 
-COIL_MODE_DIPOLE = int(P.ENUMS["coil_mode"]["dipole"])
-KIND = P.ENUMS["sensor_kind"]
 ROLE_FC = int(P.ENUMS["role"]["fc"])
 RUN_STATE = P.ENUMS["run_state"]
 HELLO_ECHO_S = 1.0
@@ -59,7 +58,7 @@ class SimClock:
         return self.last_us
 
 
-class SerialFcLink:
+class SerialFcLink(FcIo):
     """FlightComputer's Link over a Session on a SerialStream (see the module doc)."""
 
     def __init__(self, session, scale, baud=115200, name="classhil-fsw", silence_s=3.0, wait_s=600.0):
@@ -71,7 +70,7 @@ class SerialFcLink:
         self.sensors = {}             # kind -> newest SENSOR message
         self.coil = [0.0] * 6
         self.mask = 0
-        self.n_sensor = self.n_hello = self.n_actuator = 0
+        self.n_sensor = self.n_hello = 0
         self.nacks = []               # NACKs classrt sent us (a refused ACTUATOR, ...)
         self.peer_hello = None
         self._t_hello_sent = -math.inf
@@ -84,6 +83,9 @@ class SerialFcLink:
     @property
     def t(self):
         return self.t_us * 1e-6
+
+    def _sensor_msgs(self):
+        return self.sensors
 
     # --- receiving ------------------------------------------------------------------------------
     def _handle(self, raw, mono):
@@ -141,33 +143,6 @@ class SerialFcLink:
             if left <= 0:
                 return
             self.pump(min(0.1, left * 1e-6))
-
-    def _sensor(self, kind_name):
-        m = self.sensors.get(int(KIND[kind_name]))
-        if m is None:
-            raise SessionError(f"no {kind_name} SENSOR frame from classrt by t = {self.t:.3f} s "
-                               f"(is [sensors.{'mag' if kind_name == 'magnetometer' else 'gyro'}] enabled?)")
-        return self.scale.physical(0 if kind_name == "magnetometer" else 1, m.raw)
-
-    def read_mag(self, index):
-        return self._sensor("magnetometer")
-
-    def read_gyro(self, index):
-        return self._sensor("gyroscope")
-
-    def set_coil(self, index, dipole, on):
-        self.coil[index] = float(dipole) if on else 0.0
-        self.mask = (self.mask | (1 << index)) if on else (self.mask & ~(1 << index))
-        self.n_actuator += 1
-        self.s.send(P.ACTUATOR(coil_mask=self.mask, coil_mode=COIL_MODE_DIPOLE, coil=list(self.coil),
-                               wheel_mask=0, wheel_mode=0, wheel=[0.0] * 4), time_us=self.clock.now_us())
-
-    def all_off(self):
-        """Every coil off (the FC is stopping while a torquer may be on)."""
-        if self.mask:
-            self.coil, self.mask = [0.0] * 6, 0
-            self.s.send(P.ACTUATOR(coil_mask=0, coil_mode=COIL_MODE_DIPOLE, coil=[0.0] * 6,
-                                   wheel_mask=0, wheel_mode=0, wheel=[0.0] * 4), time_us=self.clock.now_us())
 
     def first_cycle_start(self, t_cycle_s, first_event_s):
         """Cycle start times are multiples of t_cycle_s (the cycle plots begin there): 0 when the FC

@@ -12,7 +12,46 @@ COIL_MODE_DIPOLE = int(P.ENUMS["coil_mode"]["dipole"])
 KIND = P.ENUMS["sensor_kind"]
 
 
-class ClassrtLink:
+class FcIo:
+    """What FlightComputer reads and commands through any link: the newest SENSOR frame of each kind in
+    physical units, and one ACTUATOR frame (all six coils) per coil switch, stamped with the link's
+    simulation time. A link provides self.s (its Session), self.scale, self.t_us, and _sensor_msgs()."""
+    n_actuator = 0
+
+    def _sensor_msgs(self):
+        return self.s.sensors
+
+    def _sensor(self, kind_name):
+        m = self._sensor_msgs().get(int(KIND[kind_name]))
+        if m is None:
+            raise SessionError(f"no {kind_name} SENSOR frame from classrt by t = {self.t_us * 1e-6:.3f} s "
+                               f"(is [sensors.{'mag' if kind_name == 'magnetometer' else 'gyro'}] enabled?)")
+        return self.scale.physical(0 if kind_name == "magnetometer" else 1, m.raw)
+
+    def read_mag(self, index):
+        return self._sensor("magnetometer")
+
+    def read_gyro(self, index):
+        return self._sensor("gyroscope")
+
+    def set_coil(self, index, dipole, on):
+        self.coil[index] = float(dipole) if on else 0.0
+        self.mask = (self.mask | (1 << index)) if on else (self.mask & ~(1 << index))
+        self._send_coils()
+
+    def all_off(self):
+        """Every coil off (the flight computer is stopping while a torquer may be on)."""
+        if self.mask:
+            self.coil, self.mask = [0.0] * 6, 0
+            self._send_coils()
+
+    def _send_coils(self):
+        self.n_actuator += 1
+        self.s.send(P.ACTUATOR(coil_mask=self.mask, coil_mode=COIL_MODE_DIPOLE, coil=list(self.coil),
+                               wheel_mask=0, wheel_mode=0, wheel=[0.0] * 4), time_us=self.t_us)
+
+
+class ClassrtLink(FcIo):
     def __init__(self, session, scale, state_period_s=1.0, on_step=None):
         self.s, self.scale, self.period_us = session, scale, int(round(state_period_s * 1e6))
         self.t_us = 0
@@ -36,26 +75,6 @@ class ClassrtLink:
                 self.on_step(self)
             if self.t_us < nxt:
                 raise SessionError(f"classrt stopped at {self.t_us} us instead of {nxt} us")
-
-    def _sensor(self, kind_name):
-        m = self.s.sensors.get(int(KIND[kind_name]))
-        if m is None:
-            raise SessionError(f"no {kind_name} SENSOR frame from classrt by t = {self.t:.3f} s "
-                               f"(is [sensors.{'mag' if kind_name == 'magnetometer' else 'gyro'}] enabled?)")
-        return self.scale.physical(0 if kind_name == "magnetometer" else 1, m.raw)
-
-    def read_mag(self, index):
-        return self._sensor("magnetometer")
-
-    def read_gyro(self, index):
-        return self._sensor("gyroscope")
-
-    def set_coil(self, index, dipole, on):
-        self.coil[index] = float(dipole) if on else 0.0
-        self.mask = (self.mask | (1 << index)) if on else (self.mask & ~(1 << index))
-        self.s.send(P.ACTUATOR(coil_mask=self.mask, coil_mode=COIL_MODE_DIPOLE, coil=list(self.coil),
-                               wheel_mask=0, wheel_mode=0, wheel=[0.0] * 4), time_us=self.t_us)
-
 
 class RealtimeLink(ClassrtLink):
     """The same flight computer against classrt running in real time: simulation time is classrt's

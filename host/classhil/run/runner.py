@@ -31,7 +31,8 @@ def _sigterm(signum, frame):
 
 def run(config_path, out=None, lockstep=None, target="local", duration_s=None, quiet=False, plots=True,
         classrt=None, rate=1.0):
-    """lockstep: True, False (real time) or None: lockstep, except real time with an external flight computer."""
+    """lockstep: True, False (real time) or None: lockstep, except real time with hardware on a serial link
+    (an external flight computer or any [[devices]])."""
     rc = load_run_config(config_path, duration_s)
     lockstep = _run_mode(rc, lockstep, target)
     t = tg.Target("inprocess") if target == "inprocess" else tg.parse_target(target)
@@ -113,15 +114,21 @@ def run(config_path, out=None, lockstep=None, target="local", duration_s=None, q
 
 # --------------------------------------------------------------------------- classrt
 def _run_mode(rc, lockstep, target):
-    """An external flight computer runs on its own clock: only real time can pace it."""
-    if rc.fsw_kind != "external":
+    """Hardware on a serial link (an external flight computer, an Arduino sensor emulator, the Helmholtz
+    cage) runs on its own clock: only real time can pace it. Without any, lockstep is the default."""
+    devices = rc.values["devices"]
+    if rc.fsw_kind != "external" and not devices:
         return True if lockstep is None else bool(lockstep)
+    if rc.fsw_kind == "external":
+        what, where = 'fsw.kind = "external": a real flight computer', "the flight computer is"
+    else:
+        d = devices[0]
+        what, where = f'devices[0] ("{d["name"]}", {d["role"]}): hardware in the loop', "the hardware is"
     if lockstep:
-        raise ValueError('fsw.kind = "external": a real flight computer runs on its own clock and lockstep cannot '
-                         'pace it; run it with --realtime')
+        raise ValueError(f"{what} runs on its own clock and lockstep cannot pace it; run it with --realtime")
     if target == "inprocess":
-        raise ValueError('fsw.kind = "external": the flight computer is on a serial link of classrt; the in-process '
-                         'loop has none (use --target local or ssh://...)')
+        raise ValueError(f"{what}: {where} on a serial link of classrt; the in-process loop has none "
+                         "(use --target local or ssh://...)")
     return False
 
 
