@@ -11,7 +11,7 @@ OUT := build/$(TRIPLE)
 OPT ?= -O2
 CFLAGS ?= $(OPT) -g
 CFLAGS += -std=c11 -Wall -Wextra -Wshadow -Wno-unused-parameter -Werror=implicit-function-declaration \
-          -D_GNU_SOURCE -Iinclude -Irt -I../protocol/c -I../firmware/lib/sensor_model -MMD -MP
+          -D_GNU_SOURCE -Iinclude -Irt -I../protocol/c -I../firmware/lib/sensor_model -I../firmware/lib -MMD -MP
 ifeq ($(CROSS),)
 LDLIBS := -lerfa -lm -lpthread
 else
@@ -20,7 +20,9 @@ LDLIBS := -Wl,-Bstatic -lerfa -Wl,-Bdynamic -lm -lpthread
 LDFLAGS += -L/usr/lib/$(TRIPLE)
 endif
 
-LIB_SRC := $(wildcard src/*.c) $(wildcard ../firmware/lib/sensor_model/*.c) $(wildcard ../protocol/c/*.c)
+# the firmware's Helmholtz library too: classrt checks a cage calibration with the board's own inverse
+LIB_SRC := $(wildcard src/*.c) $(wildcard ../firmware/lib/sensor_model/*.c) $(wildcard ../firmware/lib/helmholtz/*.c) \
+           $(wildcard ../protocol/c/*.c)
 LIB_OBJ := $(patsubst %.c,$(OUT)/obj/%.o,$(subst ../,ext/,$(LIB_SRC)))
 # classrt's real-time pieces (rt/, prefix crt_) form their own archive, linked by classrt and the C tests.
 RT_SRC := $(wildcard rt/*.c)

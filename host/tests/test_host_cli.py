@@ -143,6 +143,8 @@ def test_host_serial_rates_match_classrt():
 
 def _device_cfg(tmp_path, role, baud=None):
     text = BASE + f'\n[[devices]]\nname = "link1"\nport = "/dev/ttyUSB0"\nrole = "{role}"\n'
+    if role == "helmholtz":   # the cage's 50 ms watchdog needs a setpoint at least every 40 ms (helmholtz_sections)
+        text = text.replace("dt_s = 0.05", "dt_s = 0.01", 1)
     if baud is not None:
         text += f"baud = {baud}\n"
     return _cfg(tmp_path, text)

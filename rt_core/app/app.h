@@ -53,13 +53,26 @@ void crt_app_info(const crt_app_t *a, const char *fmt, ...);
  * dipole per ampere), emitting through emit; the same for both modes. 0 or -1 with err. */
 int crt_app_start_engine(crt_app_t *a, crt_emit_fn emit, char *err, size_t errlen);
 
-/* Hardware-sourced sensors (hwsensors.c): SENSOR_CONFIG + FAULTs to link conn (or every open serial link),
- * at the current simulation time, one info line per link configured (why: "at open", "after HELLO", ...);
- * the FAULTs whose turn has come; crt_app_hw_init hooks the reopen of a serial port. I/O thread only. */
+/* Simulation time as the I/O thread sees it (lockstep: the engine's; real time: the last published). */
+uint64_t crt_app_sim_now_us(const crt_app_t *a);
+/* A board behind serial link conn (or every open serial link) gets what it forgets at a reset, at the
+ * current simulation time, with one info line per link (why: "at open", "after its HELLO", ...): the
+ * sensor models and faults of an emulator, the calibration of a cage. Called at open, after a CONFIG
+ * upload, after a reopen (crt_app_hw_init hooks it) and after a board's HELLO. I/O thread only. */
+void crt_app_link_configure(crt_app_t *a, int conn, const char *why);
+void crt_app_link_configure_all(crt_app_t *a, const char *why);
+
+/* Hardware-sourced sensors (hwsensors.c): SENSOR_CONFIG + FAULTs to link conn; the FAULTs whose turn has
+ * come; crt_app_hw_init hooks the reopen of a serial port (crt_app_link_configure). I/O thread only. */
 void crt_app_hw_configure(crt_app_t *a, int conn, const char *why);
-void crt_app_hw_configure_all(crt_app_t *a, const char *why);
 void crt_app_hw_tick(crt_app_t *a);
 void crt_app_hw_init(crt_app_t *a);
+
+/* The Helmholtz cage (cage_app.c, cage.h): the helmholtz.* checks of a configuration being loaded (0 or -1
+ * with err naming the key), and HELMHOLTZ_CAL to link conn when it is a helmholtz link and a calibration
+ * is configured (returns 1 if sent). */
+int crt_app_cage_check(const crt_opts_t *o, const chl_sim_config_t *cfg, char *err, size_t errlen);
+int crt_app_cage_configure(crt_app_t *a, int conn, const char *why);
 
 int crt_run_lockstep(crt_app_t *a);
 int crt_run_realtime(crt_app_t *a);

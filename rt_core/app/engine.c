@@ -1,6 +1,7 @@
 /* engine.c: see engine.h. */
 #include "engine.h"
 
+#include "cage.h"
 #include "chp.h"
 
 #include <math.h>
@@ -92,8 +93,10 @@ static void emit_truth(crt_engine_t *e)
     f3(t.value, s->omega_b);
     chp_truth_pack(&t, p);
     emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_SENSOR_EMULATOR), CHP_TRUTH_ID, p, sizeof p);
-    chp_helmholtz_setpoint_t h;
-    f3(h.B, s->b_body);
+    chp_helmholtz_setpoint_t h; /* the protocol's setpoint is in cage axes */
+    double b_cage[3];
+    crt_cage_rotate(e->cage_from_body, s->b_body, b_cage);
+    f3(h.B, b_cage);
     uint8_t q[CHP_HELMHOLTZ_SETPOINT_LEN];
     chp_helmholtz_setpoint_pack(&h, q);
     emit_frame(e, CRT_DEST_ROLE(CHP_ROLE_HELMHOLTZ), CHP_HELMHOLTZ_SETPOINT_ID, q, sizeof q);
@@ -269,7 +272,10 @@ static void apply_cmd(void *ctx, uint64_t t_us, const void *data, size_t len)
         apply_fault(e, d + 1);
 }
 
-static void after_step(crt_engine_t *e, int publish)
+/* Outputs after n steps (1 in lockstep; a whole catch-up chunk in real time, whose outputs are those of
+ * its last step): TRUTH and the cage setpoint are due when the chunk reached or crossed a multiple of
+ * truth_every, so a catch-up never skips a setpoint the cage's watchdog is waiting for. */
+static void after_step(crt_engine_t *e, uint32_t n)
 {
     if (crt_cmd_hold_expired(&e->act_hold, e->ls.t_us)) {
         zero_actuators(e);
@@ -280,10 +286,9 @@ static void after_step(crt_engine_t *e, int publish)
         e->sim_error_reported = 1;
         crt_engine_emit_event(e, CHP_EVENT_KIND_SIM_ERROR, chl_sim_status(&e->sim), NAN, "orbit model failed");
     }
-    if (publish && e->ls.steps % e->truth_every == 0)
+    if (e->ls.steps / e->truth_every != (e->ls.steps - n) / e->truth_every)
         emit_truth(e);
-    if (publish)
-        emit_sensors(e);
+    emit_sensors(e);
 }
 
 static void step_fn(void *ctx, uint32_t n)
@@ -303,7 +308,7 @@ static void step_fn(void *ctx, uint32_t n)
         chl_sim_step(&e->sim, n);
         e->ls.t_us += (uint64_t)n * e->dt_us;
         e->ls.steps += n;
-        after_step(e, 1);
+        after_step(e, n);
         e->ls.t_us -= (uint64_t)n * e->dt_us;
         e->ls.steps -= n;
     }
@@ -352,5 +357,6 @@ int crt_engine_init(crt_engine_t *e, const chl_sim_config_t *cfg, uint32_t telem
     e->truth_every = truth_every ? truth_every : 1;
     e->emit = emit;
     e->emit_ctx = ctx;
+    e->cage_from_body[0] = e->cage_from_body[4] = e->cage_from_body[8] = 1.0;
     return 0;
 }

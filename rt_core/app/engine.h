@@ -1,6 +1,6 @@
 /* engine.h: the simulation as classrt runs it, identical in both modes (only the pacing differs):
  * the physics (chl_sim_t), the lockstep command queue (commands apply at their grid time), the actuator
- * hold timeout, and the frames produced each step (STATE, TRUTH, HELMHOLTZ_SETPOINT, EVENT), handed
+ * hold timeout, and the frames produced each step (STATE, TRUTH, HELMHOLTZ_SETPOINT in cage axes, EVENT), handed
  * to an emit callback: the real-time thread pushes them into its ring, lockstep sends them directly.
  * No allocation and no I/O here, so the real-time thread can call all of it. */
 #ifndef CRT_ENGINE_H
@@ -35,6 +35,9 @@ typedef struct {
     /* ACTUATOR coil_mode=current: dipole = current * coil_am2_per_a[i] (N turns x area, rt.coil_am2_per_a);
      * 0 for a coil = current mode refused for it. Set after crt_engine_init (crt_app_start_engine). */
     double coil_am2_per_a[6];
+    /* HELMHOLTZ_SETPOINT.B = cage_from_body B_b (row-major; identity after crt_engine_init,
+     * helmholtz.cage_from_body set by crt_app_start_engine) */
+    double cage_from_body[9];
 } crt_engine_t;
 
 /* Initialises the physics from a parsed configuration. 0 or -1 with err. */

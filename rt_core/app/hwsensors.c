@@ -188,16 +188,11 @@ int crt_hw_relay(crt_io_t *io, int conn, const chp_frame_t *f)
 
 /* ---- the app's side: when, at what simulation time, and the log line ---- */
 
-static uint64_t sim_now_us(const crt_app_t *a)
-{
-    return a->o->lockstep ? crt_engine_time_us(&a->eng) : atomic_load(&a->rt_sim_us);
-}
-
 void crt_app_hw_configure(crt_app_t *a, int conn, const char *why)
 {
     if (!a->configured)
         return;
-    int n = crt_hw_configure(&a->hw, &a->io, &a->cfg, conn, sim_now_us(a));
+    int n = crt_hw_configure(&a->hw, &a->io, &a->cfg, conn, crt_app_sim_now_us(a));
     if (!n)
         return;
     int nf = 0;
@@ -211,22 +206,15 @@ void crt_app_hw_configure(crt_app_t *a, int conn, const char *why)
     crt_app_info(a, "link %s: %s configured (SENSOR_CONFIG, %d FAULT) %s", a->io.c[conn].name, what, nf, why);
 }
 
-void crt_app_hw_configure_all(crt_app_t *a, const char *why)
-{
-    for (int c = 0; c < CRT_MAX_CONN; c++)
-        if (a->io.c[c].used && !a->io.c[c].is_tcp && a->io.c[c].fd >= 0)
-            crt_app_hw_configure(a, c, why);
-}
-
 void crt_app_hw_tick(crt_app_t *a)
 {
     if (a->configured)
-        crt_hw_tick(&a->hw, &a->io, &a->cfg, sim_now_us(a));
+        crt_hw_tick(&a->hw, &a->io, &a->cfg, crt_app_sim_now_us(a));
 }
 
 static void on_open(void *ctx, int conn)
 {
-    crt_app_hw_configure(ctx, conn, "after the port was reopened");
+    crt_app_link_configure(ctx, conn, "after the port was reopened"); /* sensors and cage alike */
 }
 
 void crt_app_hw_init(crt_app_t *a)

@@ -25,6 +25,7 @@ void crt_opts_default(crt_opts_t *o)
     o->cpu = -2;
     snprintf(o->address, sizeof o->address, "127.0.0.1");
     o->port = 5760;
+    crt_cage_default(&o->cage);
 }
 
 void crt_print_help(void)
@@ -162,7 +163,7 @@ int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv)
     return 0;
 }
 
-/* ---- the rt./tcp./links. keys of the flat form ---- */
+/* ---- the rt./tcp./links./helmholtz. keys of the flat form ---- */
 
 static crt_serial_cfg_t *serial_named(crt_opts_t *o, const char *name, size_t n)
 {
@@ -260,16 +261,19 @@ static const char *store_key(crt_opts_t *o, const char *key, const chl_flat_valu
         }
         return NULL;
     }
+    if (!strncmp(key, "helmholtz.", 10))
+        return crt_cage_store_key(&o->cage, key + 10, v);
     return "unknown key";
 }
 
-static const char *const OWNED[] = {"rt", "tcp", "links"};
+static const char *const OWNED[] = {"rt", "tcp", "links", "helmholtz"};
 
 int crt_opts_parse_config(crt_opts_t *o, const char *text, char *err, size_t errlen)
 {
     chl_flat_iter_t it;
     chl_flat_entry_t e;
     int more;
+    crt_cage_default(&o->cage); /* the cage's keys describe this configuration only */
     chl_flat_iter_init(&it, text, OWNED, sizeof OWNED / sizeof OWNED[0]);
     while ((more = chl_flat_next(&it, &e, err, errlen)) > 0) {
         /* a key of our sections has a field: "rt" alone is nobody's */

@@ -12,6 +12,8 @@
  *   tcp.address = "127.0.0.1"   tcp.port = 5760   tcp.token = ""   (CLASSHIL_TOKEN overrides tcp.token)
  *   links.<name>.device = "/dev/ttyUSB0"   links.<name>.baud = 1000000
  *   links.<name>.role = "sensor_emulator"|"helmholtz"|"fc"
+ *   helmholtz.cage_from_body = [9]   helmholtz.k_t_per_a = [9]   helmholtz.b_offset_t = [3]   (cage.h; these
+ *   three start from their defaults at every configuration load)
  * Command-line options override the file. Errors name the line and the key. */
 #ifndef CRT_OPTIONS_H
 #define CRT_OPTIONS_H
@@ -20,6 +22,7 @@
 #include <stdint.h>
 
 #include "crt_sched.h"
+#include "cage.h"
 #include "crt_serial.h"
 
 #define CRT_MAX_SERIAL 6
@@ -53,12 +56,13 @@ typedef struct {
     char token[64];
     int n_serial;
     crt_serial_cfg_t serial[CRT_MAX_SERIAL];
+    crt_cage_opts_t cage;       /* helmholtz.* keys */
 } crt_opts_t;
 
 void crt_opts_default(crt_opts_t *o);
 /* Returns 0, 1 when the program should exit 0 (--help, --version printed), or -1 (message printed). */
 int crt_opts_parse_argv(crt_opts_t *o, int argc, char **argv);
-/* Reads the rt./tcp./links. keys of a flat text; 0 or -1 with err "line N: key: why". */
+/* Reads the rt./tcp./links./helmholtz. keys of a flat text; 0 or -1 with err "line N: key: why". */
 int crt_opts_parse_config(crt_opts_t *o, const char *text, char *err, size_t errlen);
 /* Final overrides: command line, then CLASSHIL_TOKEN. */
 void crt_opts_finish(crt_opts_t *o);

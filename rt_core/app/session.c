@@ -16,6 +16,7 @@ int crt_app_start_engine(crt_app_t *a, crt_emit_fn emit, char *err, size_t errle
                         emit, a, err, errlen) != 0)
         return -1;
     memcpy(a->eng.coil_am2_per_a, a->o->coil_am2_per_a, sizeof a->eng.coil_am2_per_a);
+    memcpy(a->eng.cage_from_body, a->o->cage.cage_from_body, sizeof a->eng.cage_from_body);
     return 0;
 }
 
@@ -36,15 +37,38 @@ int crt_app_load_config(crt_app_t *a, const char *text, char *err, size_t errlen
     chl_sim_config_t cfg;
     if (chl_config_parse(text, &cfg, err, errlen) != 0)
         return -1;
-    if (crt_opts_parse_config(a->o, text, err, errlen) != 0)
+    crt_cage_opts_t cage = a->o->cage; /* a refused text leaves the loaded run's cage as it was */
+    if (crt_opts_parse_config(a->o, text, err, errlen) != 0 ||
+        crt_hw_check(&cfg, a->o, err, errlen) != 0 ||       /* sensor sources name sensor_emulator links */
+        crt_app_cage_check(a->o, &cfg, err, errlen) != 0) { /* a rotation, an invertible K, the watchdog */
+        a->o->cage = cage;
         return -1;
-    if (crt_hw_check(&cfg, a->o, err, errlen) != 0) /* sensor sources name sensor_emulator links */
-        return -1;
+    }
     crt_opts_finish(a->o);
     a->cfg = cfg;
     crt_hw_plan(&a->hw, &a->cfg);
     a->configured = 1;
     return 0;
+}
+
+uint64_t crt_app_sim_now_us(const crt_app_t *a)
+{
+    return a->o->lockstep ? crt_engine_time_us(&a->eng) : atomic_load(&a->rt_sim_us);
+}
+
+/* Everything a board behind a serial link forgets at a reset: an emulator's sensor models and faults
+ * (hwsensors.c), a cage's calibration (cage_app.c). Each sends nothing to a link it does not concern. */
+void crt_app_link_configure(crt_app_t *a, int conn, const char *why)
+{
+    crt_app_hw_configure(a, conn, why);
+    crt_app_cage_configure(a, conn, why);
+}
+
+void crt_app_link_configure_all(crt_app_t *a, const char *why)
+{
+    for (int c = 0; c < CRT_MAX_CONN; c++)
+        if (a->io.c[c].used && !a->io.c[c].is_tcp && a->io.c[c].fd >= 0)
+            crt_app_link_configure(a, c, why);
 }
 
 int crt_app_open_serial(crt_app_t *a)
@@ -60,7 +84,7 @@ int crt_app_open_serial(crt_app_t *a)
             return -1;
         }
         crt_app_info(a, "link %s: %s at %ld baud as %s", s->name, s->device, s->baud, crt_role_name(s->role));
-        crt_app_hw_configure(a, conn, "at open");
+        crt_app_link_configure(a, conn, "at open");
     }
     return 0;
 }
@@ -142,7 +166,7 @@ static void on_config_chunk(crt_app_t *a, int conn, const chp_frame_t *f, uint64
     a->o->port = live.port;
     memcpy(a->o->token, live.token, sizeof live.token);
     a->io.run_state = CHP_RUN_STATE_CONFIGURED;
-    crt_app_hw_configure_all(a, "after a CONFIG upload"); /* links open before it: the new sensor models */
+    crt_app_link_configure_all(a, "after a CONFIG upload"); /* links open before it: the new models */
     crt_app_open_serial(a); /* links named by the uploaded configuration (configured as they open) */
     config_ack(a, conn, CHP_CONFIG_STATUS_COMPLETE, crc32_zlib((const uint8_t *)a->cfg_text, a->cfg_len), t);
     crt_app_info(a, "configuration uploaded (%u bytes)", (unsigned)a->cfg_len);
@@ -187,7 +211,7 @@ static void on_hello(crt_app_t *a, crt_io_t *io, int conn, const chp_frame_t *f,
         /* An Arduino says HELLO after every reset (opening the port resets an Uno): it has forgotten its
          * configuration. Not answered: the sketches answer every HELLO, so an answer would start a ping-pong. */
         crt_app_info(a, "%s: HELLO as %s", c->name, crt_role_name(h.role));
-        crt_app_hw_configure(a, conn, "after its HELLO");
+        crt_app_link_configure(a, conn, "after its HELLO");
         return;
     }
     chp_hello_t me;

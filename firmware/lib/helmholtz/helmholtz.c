@@ -26,8 +26,8 @@ void fw_hh_cal_default(fw_hh_cal_t *cal)
     cal->kp = 0.5f;
     cal->ki = 200.0f;
     cal->ff = 0.0f;
-    cal->wd_timeout_ms = 50;
-    cal->wd_ramp_ms = 40;
+    cal->wd_timeout_ms = FW_HH_WD_TIMEOUT_MS;
+    cal->wd_ramp_ms = FW_HH_WD_RAMP_MS;
 }
 
 int fw_hh_inv3(const float m[9], float out[9])

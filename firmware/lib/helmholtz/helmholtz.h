@@ -49,6 +49,8 @@ extern "C" {
 #define FW_HH_F_WATCHDOG 0x10
 
 #define FW_HH_SUPPLY_HYST_V 0.5f  /* V above v_min that clears SUPPLY_LOW */
+#define FW_HH_WD_TIMEOUT_MS 50    /* default setpoint age that trips the watchdog (fw_hh_cal_default) */
+#define FW_HH_WD_RAMP_MS 40       /* default ramp time to zero once tripped */
 
 #define FW_HH_CAL_MAGIC 0x4843u  /* "HC" */
 #define FW_HH_CAL_VERSION 1
