@@ -16,11 +16,6 @@ static int hw_source(const chl_sensor_cfg_t *s)
     return s->source[0] && strcmp(s->source, "software") != 0;
 }
 
-static uint64_t s_to_us(double t_s)
-{
-    return (uint64_t)(t_s * 1e6 + 0.5);
-}
-
 int crt_hw_check(const chl_sim_config_t *cfg, const crt_opts_t *o, char *err, size_t errlen)
 {
     for (int i = 0; i < CHL_N_SENSORS; i++) {
@@ -50,7 +45,7 @@ int crt_hw_check(const chl_sim_config_t *cfg, const crt_opts_t *o, char *err, si
     return 0;
 }
 
-/* The same activation order as the software sensor (sim.c schedule_faults): the first window of each
+/* The same activation order as the software sensor (chl_sensor_fault_plan): the first window of each
  * kind at once, a later one when the previous window of its kind has ended. */
 void crt_hw_plan(crt_hw_t *hw, const chl_sim_config_t *cfg)
 {
@@ -58,25 +53,7 @@ void crt_hw_plan(crt_hw_t *hw, const chl_sim_config_t *cfg)
     for (int i = 0; i < CHL_N_SENSORS; i++) {
         const chl_sensor_cfg_t *s = &cfg->sensor[i];
         int n = hw_source(s) ? s->n_faults : 0;
-        for (int j = 0; j < n; j++) {
-            uint64_t act = 0;
-            for (int k = 0; k < n; k++) {
-                const chl_sensor_fault_t *f = &s->fault[j], *g = &s->fault[k];
-                if (k != j && g->kind == f->kind && g->t_start_s < f->t_start_s) {
-                    uint64_t e = s_to_us(g->t_start_s + g->duration_s);
-                    if (e > act)
-                        act = e;
-                }
-            }
-            int p = j; /* insertion sort by activation time */
-            while (p > 0 && hw->act_us[i][p - 1] > act) {
-                hw->act_us[i][p] = hw->act_us[i][p - 1];
-                hw->order[i][p] = hw->order[i][p - 1];
-                p--;
-            }
-            hw->act_us[i][p] = act;
-            hw->order[i][p] = (uint8_t)j;
-        }
+        chl_sensor_fault_plan(s, n, hw->order[i], hw->act_us[i]);
         hw->n[i] = n;
     }
 }
@@ -112,8 +89,8 @@ void crt_hw_fault(const chl_sensor_fault_t *f, int which, chp_fault_t *m)
     for (int k = 0; k < 3; k++)
         m->value[k] = f->kind == SM_FAULT_STUCK && f->hold ? NAN : (float)f->value[k];
     m->factor = (float)f->factor;
-    m->start_us = s_to_us(f->t_start_s);
-    m->duration_us = s_to_us(f->duration_s);
+    m->start_us = chl_s_to_us(f->t_start_s);
+    m->duration_us = chl_s_to_us(f->duration_s);
     if (m->start_us == 0) {
         m->start_us = 1;
         if (m->duration_us > 1)

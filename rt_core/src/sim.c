@@ -385,33 +385,12 @@ static void body_outputs(chl_sim_t *sim)
     chl_coils_dipole(c->coil, c->n_coils, sim->coil_cmd, sim->coil_on, st->m_cmd);
 }
 
-static uint64_t s_to_us(double t_s) { return (uint64_t)(t_s * 1e6 + 0.5); }
-
-/* Orders the scheduled faults of each sensor by activation time: the end of the previous window of the
- * same kind (windows of one kind do not overlap: chl_config_check), 0 for the first of each kind. */
+/* Orders the scheduled faults of each software sensor by activation time (chl_sensor_fault_plan). */
 static void schedule_faults(chl_sim_t *sim)
 {
     for (int i = 0; i < CHL_N_SENSORS; i++) {
         const chl_sensor_cfg_t *s = &sim->cfg.sensor[i];
-        int n = s->enabled ? s->n_faults : 0;
-        for (int j = 0; j < n; j++) {
-            uint64_t act = 0;   /* latest end among earlier windows of the same kind */
-            for (int k = 0; k < n; k++) {
-                const chl_sensor_fault_t *f = &s->fault[j], *g = &s->fault[k];
-                if (k != j && g->kind == f->kind && g->t_start_s < f->t_start_s) {
-                    uint64_t e = s_to_us(g->t_start_s + g->duration_s);
-                    if (e > act) act = e;
-                }
-            }
-            int p = j;          /* insertion sort by activation time */
-            while (p > 0 && sim->fault_act_us[i][p - 1] > act) {
-                sim->fault_act_us[i][p] = sim->fault_act_us[i][p - 1];
-                sim->fault_order[i][p] = sim->fault_order[i][p - 1];
-                p--;
-            }
-            sim->fault_act_us[i][p] = act;
-            sim->fault_order[i][p] = (uint8_t)j;
-        }
+        chl_sensor_fault_plan(s, s->enabled ? s->n_faults : 0, sim->fault_order[i], sim->fault_act_us[i]);
         sim->fault_next[i] = 0;
     }
 }
@@ -433,8 +412,8 @@ static void apply_due_faults(chl_sim_t *sim, int i, uint64_t now_us)
         float v[3] = { (float)f->value[0], (float)f->value[1], (float)f->value[2] };
         if (f->kind == SM_FAULT_STUCK && f->hold) v[0] = v[1] = v[2] = NAN;
         /* start 0 means "now" to the model: the first window of a kind starting at 0 is commanded at 0 */
-        sm_fault_command(sm, (uint8_t)f->kind, (uint8_t)f->axes, v, (float)f->factor, s_to_us(f->t_start_s),
-                         s_to_us(f->duration_s), act);
+        sm_fault_command(sm, (uint8_t)f->kind, (uint8_t)f->axes, v, (float)f->factor, chl_s_to_us(f->t_start_s),
+                         chl_s_to_us(f->duration_s), act);
     }
 }
 

@@ -118,4 +118,13 @@ int chl_config_parse(const char *text, chl_sim_config_t *cfg, char *err, size_t 
 /* Physical validity of a filled configuration; err names the key. */
 int chl_config_check(const chl_sim_config_t *cfg, char *err, size_t errlen);
 
+/* Simulation seconds to microseconds, rounded (the time base of the sensor model and the protocol). */
+uint64_t chl_s_to_us(double t_s);
+/* The order in which the n first scheduled faults of sensor s are commanded to a sensor model, which holds
+ * one window per kind (firmware/lib/sensor_model): order[] gets their indices sorted by act_us[], the time
+ * each may be sent: 0 for the first window of its kind, the end of the previous window of its kind for a
+ * later one (windows of one kind do not overlap: chl_config_check). One plan for the software sensor
+ * (sim.c) and for classrt's emulators on a link (rt_core/app/hwsensors.c). */
+void chl_sensor_fault_plan(const chl_sensor_cfg_t *s, int n, uint8_t order[], uint64_t act_us[]);
+
 #endif /* CHL_CONFIG_H */
