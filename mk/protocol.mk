@@ -1,7 +1,7 @@
 # protocol: generator check, cross-compile check, short C fuzz run (make test); long fuzz (make fuzz);
 # STATE encode+decode throughput (make bench). The pytest files in protocol/tests run with `make pytest`.
 PROTO_OUT := $(BUILD)/protocol
-PROTO_LIB := protocol/c/chp.c protocol/c/chp_msgs.c
+PROTO_LIB := protocol/c/chp.c protocol/c/chp_msgs.c protocol/c/chp_log_scan.c
 PROTO_DEPS := $(wildcard protocol/c/*.c protocol/c/*.h protocol/tests/c/*.c protocol/tests/c/*.h protocol/fuzz/*.c)
 PROTO_WARN := -std=c11 -Wall -Wextra -Wshadow -Wpedantic -Wconversion -Werror -Iprotocol/c -Iprotocol/tests/c
 # Coverage instrumentation only in the library (the harness's own checks would dominate the run time);

@@ -227,12 +227,44 @@ int chp_decoder_push(chp_decoder_t *d, uint8_t byte, chp_frame_t *f)
     return CHP_NONE;
 }
 
+#if !defined(__AVR__)
+/* Host fast path of chp_decoder_feed: the data bytes of the current COBS block that are present, fit the
+ * buffer and contain no delimiter, copied at once. The same effect as pushing them one by one (the fuzz
+ * target checks that push and feed agree); -> bytes taken, 0 when the next byte needs chp_decoder_push. */
+static size_t take_block(chp_decoder_t *d, const uint8_t *data, size_t n)
+{
+    size_t k = d->left;
+    if (d->overflow || k == 0)
+        return 0;
+    if (k > n)
+        k = n;
+    if (k > (size_t)(CHP_RX_BUF_SIZE - d->n))
+        k = (size_t)(CHP_RX_BUF_SIZE - d->n);
+    const uint8_t *z = memchr(data, 0, k);
+    if (z)
+        k = (size_t)(z - data);
+    memcpy(d->buf + d->n, data, k);
+    d->n = (uint16_t)(d->n + k);
+    d->left = (uint8_t)(d->left - k);
+    if (k && d->left == 0)
+        d->zero_pending = d->code != 0xFF;
+    return k;
+}
+#endif
+
 int chp_decoder_feed(chp_decoder_t *d, const uint8_t *data, size_t n, size_t *used, chp_frame_t *f)
 {
     size_t i = 0;
     int r = CHP_NONE;
-    while (i < n && r == CHP_NONE)
+    while (i < n && r == CHP_NONE) {
+#if !defined(__AVR__)
+        size_t k = take_block(d, data + i, n - i);
+        i += k;
+        if (k)
+            continue;
+#endif
         r = chp_decoder_push(d, data[i++], f);
+    }
     if (used)
         *used = i;
     return r;

@@ -6,7 +6,7 @@
 #include "chp.h"
 
 #define CHP_PROTOCOL_VERSION 1
-#define CHP_SPEC_DIGEST 0xC5895A67u  /* CRC-32 of the whole spec, sent in HELLO */
+#define CHP_SPEC_DIGEST 0xA7BC51CBu  /* CRC-32 of the whole spec, sent in HELLO */
 #define CHP_N_MESSAGES 20
 
 /* enum role: what a peer is, announced in HELLO */
@@ -508,10 +508,10 @@ static inline int chp_step_reply_decode(const chp_frame_t *f, chp_step_reply_t *
     return CHP_OK;
 }
 
-/* ---- STATE (id 20, payload 240 B): simulation telemetry; the header time_us is the time of the state */
+/* ---- STATE (id 20, payload 252 B): simulation telemetry; the header time_us is the time of the state */
 #define CHP_STATE_ID 20
-#define CHP_STATE_LEN 240
-#define CHP_STATE_HASH 0xA7CEu
+#define CHP_STATE_LEN 252
+#define CHP_STATE_HASH 0xA12Cu
 #define CHP_STATE_FRAME_MAX CHP_ENCODED_MAX(CHP_HEADER_SIZE + CHP_STATE_LEN + CHP_CRC_SIZE)
 typedef struct {
     double q_ib[4]; /* 1; body->ECI; attitude quaternion, scalar first */
@@ -534,6 +534,7 @@ typedef struct {
     uint32_t deadline_misses; /* loop periods that missed their deadline */
     uint32_t last_compute_us; /* us; compute time of the last loop period */
     uint32_t last_wake_latency_us; /* us; wake-up latency of the last loop period */
+    float H_i[3]; /* kg m^2/s; ECI; total angular momentum of body and wheels about the centre of mass, in ECI */
 } chp_state_t;
 
 static inline void chp_state_pack(const chp_state_t *m, uint8_t *p)
@@ -558,6 +559,7 @@ static inline void chp_state_pack(const chp_state_t *m, uint8_t *p)
     chp_put_u32(p + 228, m->deadline_misses);
     chp_put_u32(p + 232, m->last_compute_us);
     chp_put_u32(p + 236, m->last_wake_latency_us);
+    for (uint8_t i = 0; i < 3; i++) chp_put_f32(p + 240 + 4 * i, m->H_i[i]);
 }
 
 static inline void chp_state_unpack(chp_state_t *m, const uint8_t *p)
@@ -582,6 +584,7 @@ static inline void chp_state_unpack(chp_state_t *m, const uint8_t *p)
     m->deadline_misses = chp_get_u32(p + 228);
     m->last_compute_us = chp_get_u32(p + 232);
     m->last_wake_latency_us = chp_get_u32(p + 236);
+    for (uint8_t i = 0; i < 3; i++) m->H_i[i] = chp_get_f32(p + 240 + 4 * i);
 }
 
 static inline int chp_state_encode(const chp_state_t *m, uint16_t seq, uint64_t time_us, uint8_t *out, size_t cap)
@@ -1002,6 +1005,34 @@ static inline int chp_helmholtz_cal_decode(const chp_frame_t *f, chp_helmholtz_c
         return CHP_E_ID;
     chp_helmholtz_cal_unpack(m, f->payload);
     return CHP_OK;
+}
+
+/* STATE as 53 doubles, every field in spec order (arrays element by element); exact on
+ * hosts (f32, f64 and integers below 2^53). For reading logs into tables on the host. */
+#define CHP_STATE_N_DOUBLES 53
+static inline void chp_state_to_doubles(const chp_state_t *m, double *out)
+{
+    for (uint8_t i = 0; i < 4; i++) out[0 + i] = (double)m->q_ib[i];
+    for (uint8_t i = 0; i < 3; i++) out[4 + i] = (double)m->omega_b[i];
+    for (uint8_t i = 0; i < 3; i++) out[7 + i] = (double)m->r_eci[i];
+    for (uint8_t i = 0; i < 3; i++) out[10 + i] = (double)m->v_eci[i];
+    for (uint8_t i = 0; i < 3; i++) out[13 + i] = (double)m->B_b[i];
+    for (uint8_t i = 0; i < 3; i++) out[16 + i] = (double)m->s_b[i];
+    out[19] = (double)m->eclipse;
+    out[20] = (double)m->density;
+    for (uint8_t i = 0; i < 3; i++) out[21 + i] = (double)m->T_gg[i];
+    for (uint8_t i = 0; i < 3; i++) out[24 + i] = (double)m->T_aero[i];
+    for (uint8_t i = 0; i < 3; i++) out[27 + i] = (double)m->T_srp[i];
+    for (uint8_t i = 0; i < 3; i++) out[30 + i] = (double)m->T_res[i];
+    for (uint8_t i = 0; i < 3; i++) out[33 + i] = (double)m->T_mtq[i];
+    for (uint8_t i = 0; i < 3; i++) out[36 + i] = (double)m->T_rw[i];
+    for (uint8_t i = 0; i < 3; i++) out[39 + i] = (double)m->m_cmd[i];
+    for (uint8_t i = 0; i < 4; i++) out[42 + i] = (double)m->wheel_speed[i];
+    out[46] = (double)m->step_count;
+    out[47] = (double)m->deadline_misses;
+    out[48] = (double)m->last_compute_us;
+    out[49] = (double)m->last_wake_latency_us;
+    for (uint8_t i = 0; i < 3; i++) out[50 + i] = (double)m->H_i[i];
 }
 
 #if !defined(__AVR__)

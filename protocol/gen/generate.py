@@ -3,7 +3,7 @@
 
 Writes (all committed):
   protocol/c/chp_msgs.h     ids, sizes, schema hashes, enums, flags, one struct + pack/unpack/encode/decode
-                            per message (static inline)
+                            per message (static inline); <msg>_to_doubles for ROW_MESSAGES
   protocol/c/chp_msgs.c     chp_msg_lookup() (id -> payload size, schema hash) and chp_msg_name()
   protocol/c/chp_msgs.cdef  the cffi declarations of the above
   protocol/README.md        the message tables between the GENERATED markers
@@ -75,6 +75,42 @@ def unpack_lines(msg):
     return out
 
 
+# Messages that also get <msg>_to_doubles(): every numeric field, in spec order, as doubles (bulk reading of a
+# telemetry log into a table, protocol/c/chp_log_scan.c). Only messages without char fields qualify.
+ROW_MESSAGES = ("STATE",)
+
+
+def n_doubles(msg):
+    return sum(f.count for f in msg.fields)
+
+
+def row_lines(msg):
+    """Body of <msg>_to_doubles: out[k] = field value, arrays element by element."""
+    out, k = [], 0
+    for f in msg.fields:
+        if f.type == "char":
+            raise SystemExit(f"generate.py: ROW_MESSAGES: {msg.name}.{f.name} is a char field")
+        if f.is_array:
+            out.append(f"    for (uint8_t i = 0; i < {f.count}; i++) out[{k} + i] = (double)m->{f.name}[i];")
+        else:
+            out.append(f"    out[{k}] = (double)m->{f.name};")
+        k += f.count
+    return out
+
+
+def gen_rows(spec):
+    o = []
+    for m in spec.messages:
+        if m.name not in ROW_MESSAGES:
+            continue
+        n, N = cname(m), "CHP_" + m.name
+        o += [f"/* {m.name} as {n_doubles(m)} doubles, every field in spec order (arrays element by element); exact on",
+              " * hosts (f32, f64 and integers below 2^53). For reading logs into tables on the host. */",
+              f"#define {N}_N_DOUBLES {n_doubles(m)}",
+              f"static inline void {n}_to_doubles(const {n}_t *m, double *out)", "{"] + row_lines(m) + ["}", ""]
+    return o
+
+
 def gen_header(spec):
     o = [BANNER, "/* Message definitions of the classhil protocol; include chp.h (which includes this file). */",
          "#ifndef CHP_MSGS_H", "#define CHP_MSGS_H", '#include "chp.h"', "",
@@ -106,6 +142,7 @@ def gen_header(spec):
               f"static inline int {n}_decode(const chp_frame_t *f, {n}_t *m)", "{",
               f"    if (f->id != {N}_ID || f->len != {N}_LEN)", "        return CHP_E_ID;",
               f"    {n}_unpack(m, f->payload);", "    return CHP_OK;", "}", ""]
+    o += gen_rows(spec)
     o += ["#if !defined(__AVR__)", "/* Spec name of a message id (\"STATE\"), or NULL. Not on AVR (strings cost RAM there). */",
           "const char *chp_msg_name(uint8_t id);", "#endif", "", "#endif /* CHP_MSGS_H */", ""]
     return "\n".join(o)
@@ -138,6 +175,8 @@ def gen_cdef(spec):
               f"void {n}_pack(const {n}_t *m, uint8_t *p);", f"void {n}_unpack({n}_t *m, const uint8_t *p);",
               f"int {n}_encode(const {n}_t *m, uint16_t seq, uint64_t time_us, uint8_t *out, size_t cap);",
               f"int {n}_decode(const chp_frame_t *f, {n}_t *m);"]
+        if m.name in ROW_MESSAGES:
+            o += [f"#define {N}_N_DOUBLES {n_doubles(m)}", f"void {n}_to_doubles(const {n}_t *m, double *out);"]
     o += ["const char *chp_msg_name(uint8_t id);", ""]
     return "\n".join(o)
 

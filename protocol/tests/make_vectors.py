@@ -52,7 +52,7 @@ TYPICAL = {
                   T_aero=[f32(3e-8), 0.0, 0.0], T_srp=[0.0, f32(1e-9), 0.0], T_res=[f32(4e-9), 0.0, f32(-4e-9)],
                   T_mtq=[f32(-1e-6), f32(2e-6), 0.0], T_rw=[0.0, 0.0, 0.0], m_cmd=[f32(0.05), f32(-0.1), f32(0.2)],
                   wheel_speed=[math.nan] * 4, step_count=1000, deadline_misses=2, last_compute_us=35,
-                  last_wake_latency_us=12),
+                  last_wake_latency_us=12, H_i=[f32(-1.2345e-3), f32(4.5e-4), f32(-7.8e-4)]),
     "TRUTH": dict(sensor_id=1, kind=0, value=[f32(2.1e-5), f32(-3.4e-6), f32(4.05e-5)], sample_time_us=990_000),
     "SENSOR": dict(sensor_id=1, kind=0, status=1, raw=[1234, -32768, 32767], sample_time_us=990_000),
     "SENSOR_CONFIG": dict(sensor_id=2, kind=1, bias=[f32(1e-4), f32(-2e-4), 0.0], scale=[f32(0.01), 0.0, f32(-0.005)],

@@ -60,7 +60,7 @@ SPEC_ERRORS = [
     ('{ name = "reason", type = "u8"', '{ name = "seq", type = "u8"', "field 'seq': name is reserved"),
     ('{ name = "reason", type = "u8"', '{ name = "reason", typo = 1, type = "u8"', "unknown key(s) ['typo']"),
     ('{ name = "step_count", type = "u32", unit = "", doc = "integrator steps since start" },',
-     '{ name = "step_count", type = "u32", count = 9, unit = "" },', "message STATE: payload 272 B exceeds"),
+     '{ name = "step_count", type = "u32", count = 9, unit = "" },', "message STATE: payload 284 B exceeds"),
     ('{ name = "state", type = "u8", enum = "run_state"', '{ name = "state", type = "u8", enum = "nope"',
      "field 'state': enum 'nope' is not defined"),
     ("version = 1", "version = 0", "protocol.version"),

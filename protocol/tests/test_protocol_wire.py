@@ -140,7 +140,7 @@ def test_c_constants_agree_with_the_spec(clib):
 def test_state_fits_and_max_frame_is_the_bound(clib):
     for m in SPEC.messages:
         assert m.payload_size <= 255
-    assert MESSAGES["STATE"].SPEC.payload_size == 240
+    assert MESSAGES["STATE"].SPEC.payload_size == 252
 
 
 def test_generated_files_are_up_to_date():

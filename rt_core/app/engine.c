@@ -71,6 +71,7 @@ void crt_engine_emit_state(crt_engine_t *e, unsigned dest)
     m.deadline_misses = e->deadline_misses;
     m.last_compute_us = e->last_compute_us;
     m.last_wake_latency_us = e->last_wake_latency_us;
+    f3(m.H_i, s->h_inertial);
     uint8_t p[CHP_STATE_LEN];
     chp_state_pack(&m, p);
     emit_frame(e, dest, CHP_STATE_ID, p, sizeof p);

@@ -56,6 +56,9 @@ def test_random_valid_frames_do_not_break_classrt(tmp_path, mode):
     barrage(others, rng, 1500, ctl)
     if mode == "lockstep":
         ctl.drain(0.5)
+        # the barrage may end inside a frame of noise: a delimiter first (an empty frame, the resync filler
+        # the decoder ignores) ends it, as a peer recovering from garbage would, so the STEP is not eaten
+        ctl.send_raw(b"\x00")
         ctl.send(STEP(t_us=1 << 62))            # far future: advances at most 10 simulated minutes
         r = ctl.recv("STEP_REPLY", timeout=30)
         t = r.t_us

@@ -70,4 +70,4 @@ def state_message(sim, seq):
         T_gg=list(tq["gg"]), T_aero=list(tq["aero"]), T_srp=list(tq["srp"]), T_res=list(tq["residual"]),
         T_mtq=list(tq["mtq"]), T_rw=list(tq["wheels"]), m_cmd=list(sim.m_cmd),
         wheel_speed=[float("nan")] * 4, step_count=sim.steps & 0xFFFFFFFF, deadline_misses=0,
-        last_compute_us=0, last_wake_latency_us=0, seq=seq, time_us=sim.time_us)
+        last_compute_us=0, last_wake_latency_us=0, H_i=list(sim.h_inertial), seq=seq, time_us=sim.time_us)

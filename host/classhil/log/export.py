@@ -1,13 +1,29 @@
 """`classhil export RUN --format csv|parquet`: the telemetry log as one table."""
+import json
 from pathlib import Path
 
-from .reader import read_states
+from .reader import log_path, read_states
+from .units import column_units
+
+
+def units_path(csv_path):
+    """The units file written next to a CSV export: telemetry.csv -> telemetry.units.json."""
+    return Path(csv_path).with_suffix(".units.json")
+
+
+def _arrow_table(pa, cols):
+    """The columns with their units in the schema: per field (metadata "unit") and for the whole table
+    (metadata "units", a JSON object name -> unit)."""
+    units = column_units(list(cols))
+    fields = [pa.field(n, pa.float64(), metadata={"unit": units[n]}) for n in cols]
+    schema = pa.schema(fields, metadata={"units": json.dumps(units)})
+    return pa.table({n: pa.array(v, type=pa.float64()) for n, v in cols.items()}, schema=schema)
 
 
 def export_run(run, fmt="csv", out=None):
     cols, _ = read_states(run)
     if len(cols["time_s"]) == 0:
-        raise ValueError(f"{run}: the telemetry log holds no STATE frames")
+        raise ValueError(f"{log_path(run)}: no telemetry in the log (no STATE frame): nothing to export")
     run_dir = Path(run) if Path(run).is_dir() else Path(run).parent
     out = Path(out) if out else run_dir / f"telemetry.{fmt}"
     if fmt == "csv":
@@ -15,13 +31,15 @@ def export_run(run, fmt="csv", out=None):
         names = list(cols)
         table = np.column_stack([cols[n] for n in names])
         np.savetxt(out, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+        # units beside the table (a second header line would break plain one-line-header CSV readers)
+        units_path(out).write_text(json.dumps(column_units(names), indent=1) + "\n")
     elif fmt == "parquet":
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError as e:
             raise ValueError("parquet export needs pyarrow (pip install 'classhil[parquet]')") from e
-        pq.write_table(pa.table(cols), out)
+        pq.write_table(_arrow_table(pa, cols), out)
     else:
         raise ValueError(f"--format {fmt!r}: csv or parquet")
     return out

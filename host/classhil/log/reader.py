@@ -35,11 +35,18 @@ def iter_messages(path, only=None):
 
 
 def log_path(run):
+    """The telemetry log of a run directory, or a raw log (.chp) given directly."""
     p = Path(run)
     if p.is_dir():
-        p = p / LOG_NAME
+        if not (p / LOG_NAME).exists():
+            raise FileNotFoundError(f"{p}: not a classhil run directory (expected a folder holding {LOG_NAME}, "
+                                    "as `classhil run` leaves behind)")
+        return p / LOG_NAME
     if not p.exists():
-        raise FileNotFoundError(f"{p}: no telemetry log (is this a classhil run directory?)")
+        raise FileNotFoundError(f"{p}: no such run directory or telemetry log")
+    if p.suffix != ".chp":
+        raise ValueError(f"{p}: not a run directory or a telemetry log (expected the run's folder, "
+                         f"which holds {LOG_NAME})")
     return p
 
 
@@ -58,6 +65,7 @@ STATE_COLUMNS = [
     ("T_res", "torque_res_b", "xyz"),
     ("T_rw", "torque_rw_b", "xyz"),
     ("s_b", "sun_b", "xyz"),
+    ("H_i", "h_eci", "xyz"),
 ]
 
 
@@ -79,6 +87,37 @@ def read_states(run):
 
 
 def _read_states(path):
+    """The columns from the C scanner (state_scan.scan: bulk decoding, memory about the table's size)."""
+    from . import state_scan
+    lay = state_scan.layout()
+    want = [0] + [lay[fld][0] + i for fld, _, axes in STATE_COLUMNS for i in range(len(axes))]
+    want += [lay[fld][0] for fld in ("eclipse", "density", "step_count", "deadline_misses")]
+    res = state_scan.scan(path, columns=want)
+    t = res.column(0, release=True) * 1e-6
+    idx = None
+    if len(t) and not np.all(np.diff(t) > 0):       # out of order or repeated: sort, keep the first of each time
+        order = np.argsort(t, kind="stable")
+        keep = np.ones(len(order), dtype=bool)
+        keep[1:] = np.diff(t[order]) > 0
+        idx = order[keep]
+
+    def col(j):
+        v = res.column(j, release=True)
+        return v if idx is None else v[idx]
+
+    cols = {"time_s": t if idx is None else t[idx]}
+    for fld, prefix, axes in STATE_COLUMNS:
+        j = lay[fld][0]
+        for i, ax in enumerate(axes):
+            cols[f"{prefix}_{ax}"] = col(j + i)
+    for fld in ("eclipse", "density", "step_count", "deadline_misses"):
+        cols[fld] = col(lay[fld][0])
+    return _derived_columns(cols), res.events
+
+
+def _read_states_python(path):
+    """The same columns from the Python codec, one message object per frame: the reference of the tests and
+    the benchmark (15 000 frames/s)."""
     rows, times = [], []
     events = []
     for m in iter_messages(path, only={"STATE", "EVENT"}):
@@ -90,7 +129,9 @@ def _read_states(path):
             events.append(m)
     cols = {"time_s": np.array(times, dtype=np.float64) * 1e-6}
     for fld, prefix, axes in STATE_COLUMNS:
-        data = np.array([np.asarray(getattr(m, fld), dtype=np.float64) for m in rows]).reshape(len(rows), -1)
+        # an empty log (a run that ended before its first STATE) gives empty columns
+        data = (np.array([np.asarray(getattr(m, fld), dtype=np.float64) for m in rows]).reshape(len(rows), -1)
+                if rows else np.zeros((0, len(axes))))
         for i, ax in enumerate(axes):
             cols[f"{prefix}_{ax}"] = data[:, i] if len(rows) else np.zeros(0)
     for fld in ("eclipse", "density", "step_count", "deadline_misses"):
@@ -101,9 +142,14 @@ def _read_states(path):
         keep[1:] = np.diff(cols["time_s"][order]) > 0
         idx = order[keep]
         cols = {k: v[idx] for k, v in cols.items()}
+    return _derived_columns(cols), events
+
+
+def _derived_columns(cols):
     cols["pointing_error_deg"] = pointing_error_deg(cols)
     cols["rate_deg_s"] = np.degrees(np.sqrt(sum(cols[f"omega_b_{a}"] ** 2 for a in "xyz")))
-    return cols, events
+    cols["h_eci_norm"] = np.sqrt(sum(cols[f"h_eci_{a}"] ** 2 for a in "xyz"))
+    return cols
 
 
 def z_body_in_eci(q):

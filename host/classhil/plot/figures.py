@@ -2,7 +2,8 @@
 
   quaternion.png        q_ib vs time (Figure 3 style)
   rates.png             omega_b components and |omega| in deg/s (Figures 8 and 12)
-  angular_momentum.png  specific orbital angular momentum |r x v| (the paper's eq. 23-24 check)
+  angular_momentum.png  the spacecraft's total angular momentum H in ECI, components and |H| (Figure 5)
+  orbit_angular_momentum.png  specific orbital angular momentum |r x v| (Figure 7, the eq. 23-24 check)
   altitude.png          geodetic (WGS-84) altitude (km), through rt_core's frames
   cycle_torque.png      magnetorquer torque over one 7 s control cycle (Figure 9)
   cycle_dipole.png      commanded dipole over the same cycle (Figure 10)
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from classhil.log.reader import read_states
+from classhil.log.reader import log_path, read_states
 
 R_EQ_KM = 6378.137
 CYCLE_T0_S = 399.0       # the paper's Figure 9 cycle: 399 s < t < 406 s
@@ -115,14 +116,26 @@ def _cycle_window(cols, summary):
     return t0, period, sel
 
 
+def _summary(path):
+    """The run's summary.json (only fsw_cycle_s is used); {} if there is none."""
+    if not path.exists():
+        return {}
+    try:
+        s = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: not valid JSON ({e}); repair or remove it to plot the run") from None
+    if not isinstance(s, dict):
+        raise ValueError(f"{path}: expected a JSON object (the run's summary), found {type(s).__name__}")
+    return s
+
+
 def plot_run(run, out_dir=None):
     run = Path(run)
     cols, _ = read_states(run)
     if len(cols["time_s"]) < 2:
-        raise ValueError(f"{run}: fewer than two STATE frames in the log, nothing to plot")
-    summary = {}
-    if (run / "summary.json").exists():
-        summary = json.loads((run / "summary.json").read_text())
+        what = "no telemetry in the log (no STATE frame)" if len(cols["time_s"]) == 0 else "a single STATE frame"
+        raise ValueError(f"{log_path(run)}: {what}: nothing to plot")
+    summary = _summary(run / "summary.json")
     out = Path(out_dir) if out_dir else run / "plots"
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
@@ -134,6 +147,9 @@ def plot_run(run, out_dir=None):
     w = [np.degrees(cols[f"omega_b_{a}"]) for a in "xyz"]
     paths.append(_line(plt, tm, w + [cols["rate_deg_s"]], ["wx", "wy", "wz", "|w|"], "deg/s",
                        "angular velocity of the body w.r.t. ECI", out / "rates.png"))
+    H = [cols[f"h_eci_{a}"] for a in "xyz"]
+    paths.append(_line(plt, tm, H + [cols["h_eci_norm"]], ["Hx", "Hy", "Hz", "|H|"], "kg m^2/s",
+                       "spacecraft angular momentum H in ECI (body and wheels)", out / "angular_momentum.png"))
     r = np.stack([cols[f"r_eci_{a}"] for a in "xyz"], axis=1)
     v = np.stack([cols[f"v_eci_{a}"] for a in "xyz"], axis=1)
     h = np.linalg.norm(np.cross(r, v), axis=1) * 1e-6
@@ -143,7 +159,8 @@ def plot_run(run, out_dir=None):
     if h_ref is not None:
         series.append(np.full_like(h, h_ref))
         labels.append("sqrt(mu a (1 - e^2)) from the TLE (eq. 23)")
-    paths.append(_line(plt, tm, series, labels, "km^2/s", "specific orbital angular momentum", out / "angular_momentum.png"))
+    paths.append(_line(plt, tm, series, labels, "km^2/s", "orbit's specific angular momentum |r x v|",
+                       out / "orbit_angular_momentum.png"))
     stride = max(1, len(t) // 2000)
     alt = _geodetic_altitude_km(flat, t[::stride], r[::stride])
     if alt is not None:

@@ -1,0 +1,31 @@
+"""Units of the telemetry table's columns (read_states), for the exports.
+
+The columns taken from STATE carry the unit of their spec field (protocol/spec/protocol.toml), so a
+unit is written in one place; only the columns computed by the reader are listed here.
+"""
+from .reader import STATE_COLUMNS
+
+DERIVED_UNITS = {
+    "time_s": "s",
+    "eclipse": "1",
+    "step_count": "1",
+    "deadline_misses": "1",
+    "pointing_error_deg": "deg",
+    "rate_deg_s": "deg/s",
+    "h_eci_norm": "kg m^2/s",
+}
+
+
+def column_units(names):
+    """name -> unit ("1" for dimensionless) of each column in names; KeyError naming an unknown column."""
+    from classhil import protocol
+    spec = {f.name: f for f in protocol.STATE.SPEC.fields}
+    known = dict(DERIVED_UNITS)
+    known["density"] = spec["density"].unit
+    for fld, prefix, axes in STATE_COLUMNS:
+        for ax in axes:
+            known[f"{prefix}_{ax}"] = spec[fld].unit or "1"
+    missing = [n for n in names if n not in known]
+    if missing:
+        raise KeyError(f"telemetry columns without a unit: {', '.join(missing)} (add them to classhil/log/units.py)")
+    return {n: known[n] for n in names}
