@@ -64,7 +64,7 @@ fuzz: setup $(FUZZ_LONG_TARGETS)
 
 run: setup
 	@if [ -f examples/capsat_detumble.toml ] && $(PY) -c 'import classhil.cli' 2>/dev/null; then \
-	  $(VENV)/bin/classhil run examples/capsat_detumble.toml --lockstep --out runs/capsat_detumble; \
+	  $(VENV)/bin/classhil run examples/capsat_detumble.toml --lockstep --out runs/demo/capsat_detumble --overwrite; \
 	else \
 	  echo "make run: the CAPSat detumble demo (examples/capsat_detumble.toml with the flight-computer"; \
 	  echo "emulator) is not in this checkout yet; see the open host issue. Setup is complete."; \

@@ -100,8 +100,8 @@ def test_run_directory(detumble):
         assert k in on_disk
     assert on_disk["duration_s"] == pytest.approx(190 * 60, abs=1e-6)
     pngs = sorted(p.name for p in (out / "plots").glob("*.png"))
-    assert pngs == sorted(["quaternion.png", "rates.png", "angular_momentum.png", "altitude.png", "cycle_torque.png",
-                           "cycle_dipole.png", "pointing_error.png", "q_lvlh.png"])
+    assert pngs == sorted(["quaternion.png", "rates.png", "angular_momentum.png", "orbit_angular_momentum.png",
+                           "altitude.png", "cycle_torque.png", "cycle_dipole.png", "pointing_error.png", "q_lvlh.png"])
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
     assert (out / "classrt.chp").stat().st_size > 0          # classrt's own log, beside the host's
 
@@ -141,7 +141,7 @@ def test_export_csv_and_parquet(detumble, tmp_path):
     assert 0.1 < np.abs(m).max() <= 0.2 * (1 + 1e-6)        # A m^2: two 0.1 coils per axis (float32 on the wire)
     assert np.allclose(T, np.cross(m, vec("b_body")), rtol=0, atol=0.02 * np.abs(T).max())
     assert main(["plot", str(out), "--out", str(tmp_path / "png")]) == 0
-    assert len(list((tmp_path / "png").glob("*.png"))) == 8
+    assert len(list((tmp_path / "png").glob("*.png"))) == 9
 
 
 def test_plots_show_the_run(detumble, tmp_path, monkeypatch):
@@ -158,13 +158,16 @@ def test_plots_show_the_run(detumble, tmp_path, monkeypatch):
     monkeypatch.setattr(figures, "_save", capture)
     figures.plot_run(out, out_dir=tmp_path)
     t = c["time_s"]
-    assert sorted(drawn) == sorted(["quaternion", "rates", "angular_momentum", "altitude", "cycle_torque",
-                                    "cycle_dipole", "pointing_error", "q_lvlh"])
+    assert sorted(drawn) == sorted(["quaternion", "rates", "angular_momentum", "orbit_angular_momentum", "altitude",
+                                    "cycle_torque", "cycle_dipole", "pointing_error", "q_lvlh"])
     for k in range(4):
         assert np.array_equal(drawn["quaternion"][k][1], c[f"q_ib_{k}"])
     assert np.array_equal(drawn["rates"][3][1], c["rate_deg_s"]) and np.allclose(drawn["rates"][0][0], t / 60)
     assert np.array_equal(drawn["pointing_error"][0][1], c["pointing_error_deg"])
-    h, h_ref = drawn["angular_momentum"][0][1], drawn["angular_momentum"][1][1]
+    for k, a in enumerate("xyz"):
+        assert np.array_equal(drawn["angular_momentum"][k][1], c[f"h_eci_{a}"])
+    assert np.array_equal(drawn["angular_momentum"][3][1], c["h_eci_norm"])
+    h, h_ref = drawn["orbit_angular_momentum"][0][1], drawn["orbit_angular_momentum"][1][1]
     assert np.allclose(h, h_ref, rtol=0.01) and 51000 < h_ref[0] < 53000              # km^2/s, ISS-like orbit
     assert np.all((drawn["altitude"][0][1] > 380) & (drawn["altitude"][0][1] < 440))   # km, Feb 2020 ISS
     for name, p in (("cycle_torque", "torque_ctrl_b"), ("cycle_dipole", "m_cmd")):
@@ -229,9 +232,10 @@ def test_lockstep_advances_event_by_event(detumble):
         (steps if type(m).__name__ == "STEP" else acts).append(m.time_us * 1e-6)
     steps, acts = np.array(steps), np.array(acts)
     assert len(steps) == len(c["time_s"]) and steps[-1] == pytest.approx(190 * 60)
-    gaps = np.diff(np.concatenate([[0.0], steps]))
+    assert steps[0] == 0.0          # the first STEP is to t = 0: classrt answers with the initial STATE
+    gaps = np.diff(steps)
     assert np.all(gaps > 0) and gaps.max() <= 1.0 + 1e-9
-    # after the last whole cycle (no cycle is started that the run's end would cut) only fillers follow
+    # after the last whole cycle: the events of the cut last cycle up to the run's end, and fillers
     whole = steps < np.floor(steps[-1] / 7.0) * 7.0 - 1e-6
     assert np.all(np.diff(steps[~whole]) <= 1.0 + 1e-9)
     phase = np.round(np.mod(steps[whole], 7.0), 6) % 7.0

@@ -1,9 +1,12 @@
 """The `classhil` command: validate, run, plot, export, devices.
 
 Every command prints one clear line on bad input (naming the key, file or port) and exits with
-status 2; nothing is started before the whole configuration has been validated.
+status 2; nothing is started before the whole configuration has been validated. A run that fails once
+started (classrt or the emulator dies, the link is lost) prints one line and exits with status 1; its
+summary.json says what happened.
 """
 import argparse
+import math
 import sys
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -25,7 +28,7 @@ def _cmd_run(args):
     lockstep = True if args.lockstep else False if args.realtime else None   # None: the configuration's default
     summary = run(args.config, out=args.out, lockstep=lockstep, target=args.target,
                   duration_s=args.duration, quiet=args.quiet, plots=not args.no_plots,
-                  classrt=args.classrt, rate=args.rate)
+                  classrt=args.classrt, rate=args.rate, overwrite=args.overwrite)
     return EXIT_INTERRUPTED if summary.get("interrupted") else EXIT_OK
 
 
@@ -72,6 +75,17 @@ def parse_duration(text):
     return v
 
 
+def parse_rate(text):
+    """--rate: a real-time factor, finite and > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"--rate {text!r}: give a real-time factor, a finite number > 0 (e.g. 10)")
+    return v
+
+
 def parse_bauds(text):
     """'250000' or '250000,115200': the rates `classhil devices` tries on each port, in order."""
     try:
@@ -101,8 +115,11 @@ def build_parser():
                    "and the only mode with an external flight computer or [[devices]])")
     s.add_argument("--target", default="local", help="local (default) or ssh://user@host[:port]")
     s.add_argument("--duration", type=parse_duration, help="override simulation.duration (s, min or h)")
-    s.add_argument("--out", help="run directory (default runs/<config name>)")
-    s.add_argument("--rate", type=float, default=1.0, help="real-time factor for --realtime (default 1)")
+    s.add_argument("--out", help="run directory (default runs/<config name>/<UTC time>, and "
+                   "runs/<config name>/latest links to it); one that holds a run is refused without --overwrite")
+    s.add_argument("--overwrite", action="store_true", help="replace the run already in --out")
+    s.add_argument("--rate", type=parse_rate, help="lockstep: pace the run at RATE x real time (default: as fast "
+                   "as possible); real time runs at the wall clock's speed only (1)")
     s.add_argument("--classrt", help="path of the classrt executable (default: the repository build)")
     s.add_argument("--no-plots", action="store_true", help="do not write the PNG figures at the end")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -139,6 +156,9 @@ def main(argv=None):
     except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as e:
         print(f"classhil {args.command}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except RuntimeError as e:      # SessionError: the run started and failed; summary.json has "error"
+        print(f"classhil {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_FAIL
 
 
 if __name__ == "__main__":

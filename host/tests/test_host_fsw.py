@@ -211,3 +211,42 @@ def test_ekf_converges_from_magnetometer_and_gyro():
     assert ekf.ready
     assert max(errs[-100:]) < 1.0, max(errs[-100:])
     assert np.allclose(ekf.bias, bias, atol=np.radians(0.005))
+
+
+def test_a_run_ending_inside_a_cycle_runs_that_cycles_events_up_to_the_end():
+    """--duration 3: the first coil steps (2.4, 2.6, 2.8, 3.0 s) happen although the 7 s cycle is not over;
+    nothing after the end is run, and a later run_until resumes the cycle where it stopped."""
+    link = RecordingLink()
+    fc = FlightComputer(link, FswParams(mode="bdot", k_bdot=1e4, m_coil_max=1.0))
+    seen = []
+    fc.run_until(3.0, on_cycle=lambda f: seen.append(len(f.records)))
+    assert link.t == 3.0 and len(fc.records) == 1 and seen == [1]
+    assert [(t, k, on) for t, k, _, on in link.cmds] == [(pytest.approx(2.4 + 0.2 * k), k, True) for k in range(4)]
+    assert [r[0] for r in link.reads] == ["mag"] * 4 + ["gyro"] * 4
+    # resumed: the same commands at the same times as one uninterrupted run to 14 s
+    fc.run_until(14.0, on_cycle=lambda f: seen.append(len(f.records)))
+    ref = RecordingLink()
+    fc_ref = FlightComputer(ref, FswParams(mode="bdot", k_bdot=1e4, m_coil_max=1.0))
+    fc_ref.run_until(14.0)
+    assert [(round(t, 9), k, on) for t, k, _, on in link.cmds] == [(round(t, 9), k, on) for t, k, _, on in ref.cmds]
+    assert len(fc.records) == len(fc_ref.records) == 2 and seen == [1, 2]
+    assert link.t == 14.0
+
+
+def test_lockstep_log_starts_at_t0_and_a_short_run_switches_the_coils(tmp_path):
+    """Against classrt in lockstep (the emulator's own process): the log holds the STATE of t = 0 (the first
+    STEP is to t = 0) and, with --duration 3, the coils come on at 2.4 s as in the paper's Figure 10."""
+    from classhil.log.reader import read_states
+    from classhil.paths import EXAMPLES_DIR
+    from classhil.run.runner import run
+    s = run(EXAMPLES_DIR / "capsat_detumble.toml", out=tmp_path / "r", lockstep=True, duration_s=3.0, quiet=True,
+            plots=False)
+    cols, _ = read_states(tmp_path / "r")
+    t = cols["time_s"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(3.0) and s["steps"] == 60
+    # the initial state is the configuration's: |omega| = 9.6 deg/s (paper eq. 27), q_ib of eq. 29
+    assert cols["rate_deg_s"][0] == pytest.approx(np.linalg.norm([5.9, 4.2, -6.3]), rel=1e-6)
+    q0 = np.array([cols[f"q_ib_{i}"][0] for i in range(4)])
+    assert np.allclose(q0, quat.normalize([0.24, 0.189, 0.917, -0.258]), atol=1e-6)
+    m = np.abs(np.stack([cols[f"m_cmd_{a}"] for a in "xyz"])).sum(axis=0)
+    assert np.all(m[t < 2.4 + 1e-9] == 0) and np.all(m[t > 2.5] > 0)

@@ -7,6 +7,7 @@ Units are in the key names, as everywhere in the configuration.
 """
 from __future__ import annotations
 
+import os
 import re
 
 from .schema import ConfigError, Field, Section, register_section
@@ -62,7 +63,7 @@ FSW = register_section(Section("fsw", [
 
 
 def _emit_devices(rows, ctx):
-    out, seen = [], set()
+    out, seen, ports = [], set(), {}
     if len(rows) > MAX_DEVICES:
         raise ConfigError(f"devices[{MAX_DEVICES}]", f"classrt opens at most {MAX_DEVICES} serial links "
                           f"(the configuration has {len(rows)} [[devices]])")
@@ -77,6 +78,14 @@ def _emit_devices(rows, ctx):
         if any(c in r["port"] for c in ' "\\\n') or not r["port"] or len(r["port"].encode()) > MAX_PORT_LEN:
             raise ConfigError(key + ".port", f"got {r['port']!r} (a device path such as /dev/ttyUSB0, at most "
                               f"{MAX_PORT_LEN} bytes)")
+        # one port, one link: a second classrt link on it would read half of the other's bytes
+        same = ports.get(r["port"]) or ports.get(os.path.realpath(r["port"]))
+        if same is not None:
+            j, other = same
+            via = "" if other == r["port"] else f" ({other!r} is the same device)"
+            raise ConfigError(key + ".port", f"{r['port']!r} is already the port of devices[{j}] "
+                              f"(name {rows[j]['name']!r}){via}: give each [[devices]] entry its own serial port")
+        ports[r["port"]] = ports[os.path.realpath(r["port"])] = (i, r["port"])
         r["baud"] = device_baud(r)  # resolved in place: the host probes the port at this rate
         p = f"links.{r['name']}."
         out += [(p + "device", r["port"]), (p + "baud", r["baud"]), (p + "role", r["role"])]
@@ -100,7 +109,8 @@ TELEMETRY = register_section(Section("telemetry", [
 
 
 LOGGING = register_section(Section("logging", [
-    Field("out_dir", "str", "path", "", doc="run directory (default runs/<config name>; --out overrides)"),
+    Field("out_dir", "str", "path", "", doc="run directory; one that already holds a run is refused unless --overwrite (default runs/<config name>/<UTC time YYYYmmdd-HHMMSS>, with runs/<config name>/latest linking to the newest; "
+          "--out overrides)"),
     Field("plots", "bool", "", True, doc="write the PNG figures at the end of `classhil run`"),
     Field("export", "str", "", "", ["", "csv", "parquet"], doc="also export the telemetry table at the end"),
 ], order=230, doc="run directory and end-of-run products"))

@@ -12,6 +12,8 @@ import re
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
+
 from .schema import ConfigError, Field, Section, register_section
 
 DEG = math.pi / 180.0
@@ -43,25 +45,95 @@ def _axis(key, v):
 def _parse_utc(key, s):
     m = re.fullmatch(r"(\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2}(?:\.\d+)?)(Z|\+00:00)?", s.strip())
     if not m:
-        raise ConfigError(key, f"got {s!r} (expected an ISO 8601 UTC time such as 2020-02-14T04:27:39.5Z)")
+        raise ConfigError(key, f"got {s!r} (expected {UTC_FORMAT})")
     y, mo, d, h, mi = (int(m.group(i)) for i in range(1, 6))
     sec = float(m.group(6))
     ffi, lib = _core()
     jd = ffi.new("chl_jd_t *")
     if lib.chl_jd_from_utc_calendar(y, mo, d, h, mi, sec, jd) != 0:
-        raise ConfigError(key, f"{s!r} is not a valid UTC date and time")
+        raise ConfigError(key, f"{s!r} is not a valid UTC date and time{_calendar_why(y, mo, d, h, mi, sec)} "
+                          f"(expected {UTC_FORMAT})")
     return [jd.jd1, jd.jd2]
 
 
-def _emit_sim(v, ctx):
+UTC_FORMAT = "an ISO 8601 UTC time YYYY-MM-DDThh:mm:ss[.fff][Z], e.g. 2020-02-14T04:27:39Z or 2020-02-14 04:27:39"
+
+
+def _calendar_why(y, mo, d, h, mi, sec):
+    """Which field of a date ERFA refused (for the message only; ERFA decides, including leap seconds)."""
+    if not 1 <= mo <= 12:
+        return f": month {mo} is not 1-12"
+    days = (31, 29 if (y % 4 == 0 and y % 100 != 0) or y % 400 == 0 else 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31)
+    if not 1 <= d <= days[mo - 1]:
+        return f": day {d} is not 1-{days[mo - 1]} for month {mo} of {y}"
+    if h > 23 or mi > 59:
+        return f": hour {h} / minute {mi} out of range (0-23, 0-59)"
+    if sec >= 60:
+        return f": second {sec:g} out of range (60 only during a leap second)"
+    return ""
+
+
+DURATION_MAX_S = 1e9      # sim.duration_s's range (the schema below)
+DEFAULT_DURATION_MIN = 300.0   # the paper's validation runs: 300 min
+DURATION_OVERRIDE = "duration_override_s"   # ctx.cache key: a run length given outside the file (--duration)
+
+
+def run_duration(v, ctx):
+    """(duration in s, the key the user gave it with): --duration (ctx.cache[DURATION_OVERRIDE]),
+    sim.duration_s, sim.duration_min, or the default 300 min (named sim.duration_min; rounded to whole steps
+    by _emit_sim)."""
     if v["duration_s"] is not None and v["duration_min"] is not None:
         raise ConfigError("sim.duration_min", "give only one of duration_s, duration_min")
+    over = ctx.cache.get(DURATION_OVERRIDE)
+    if over is not None:
+        if isinstance(over, bool) or not isinstance(over, (int, float)) or not math.isfinite(over) \
+                or not 0 < over <= DURATION_MAX_S:
+            raise ConfigError("--duration", f"got {over!r} s (expected a finite run length > 0 and at most "
+                              f"{DURATION_MAX_S:g} s)")
+        return float(over), "--duration"
     if v["duration_s"] is not None:
-        dur = v["duration_s"]
-    elif v["duration_min"] is not None:
-        dur = v["duration_min"] * 60.0
+        return float(v["duration_s"]), "sim.duration_s"
+    if v["duration_min"] is not None:
+        return v["duration_min"] * 60.0, "sim.duration_min"
+    return DEFAULT_DURATION_MIN * 60.0, "sim.duration_min"
+
+
+def check_whole_steps(key, dur_s, dt_s):
+    """A run ends on the time grid: dur_s must be a whole number (>= 1) of dt_s steps, exactly in the
+    microseconds classrt counts in (its STEP times and the run's end are whole microseconds). The error
+    names key (in its own unit) and the nearest valid durations."""
+    per_min = key == "sim.duration_min"
+    show = (lambda s: f"{round(s / 60.0, 9):.10g} min") if per_min else (lambda s: f"{round(s, 9):.10g} s")
+    dt_us = dt_s * 1e6
+    dur_us = dur_s * 1e6
+    if abs(dt_us - round(dt_us)) < 1e-6:          # the usual case: compare whole microseconds
+        n_dt, d_us = round(dt_us), round(dur_us)
+        ok = abs(dur_us - d_us) <= max(1e-3, 4 * math.ulp(dur_us)) and d_us % n_dt == 0
+        n = dur_us / n_dt
     else:
-        dur = 300 * 60.0          # the paper's validation runs: 300 min
+        n = dur_s / dt_s
+        ok = abs(n - round(n)) <= 1e-6
+    if ok and round(n) >= 1:
+        return int(round(n))
+    lo, hi = math.floor(n), math.floor(n) + 1
+    if lo < 1:
+        raise ConfigError(key, f"{show(dur_s)} is shorter than one step (sim.dt_s = {dt_s:g} s); the shortest "
+                          f"run is {show(dt_s)}")
+    raise ConfigError(key, f"{show(dur_s)} is not a whole number of sim.dt_s = {dt_s:g} s steps ({n:.6g} steps; "
+                      f"the run ends on the step grid): nearest valid durations {show(lo * dt_s)} and "
+                      f"{show(hi * dt_s)}")
+
+
+def _emit_sim(v, ctx):
+    dur, key = run_duration(v, ctx)
+    if v["duration_s"] is None and v["duration_min"] is None and key != "--duration":
+        # the default run length is nobody's typo: the whole number of steps nearest to it
+        dt_us = v["dt_s"] * 1e6
+        n = max(1, round(dur / v["dt_s"]))
+        dur = n * round(dt_us) / 1e6 if abs(dt_us - round(dt_us)) < 1e-6 else n * v["dt_s"]
+    if dur > 0:       # 0 is refused by the run (classhil run / validate), which names key
+        check_whole_steps(key, dur, v["dt_s"])
+    ctx.cache["duration"] = (dur, key)
     out = [("sim.dt_s", v["dt_s"]), ("sim.duration_s", float(dur)), ("sim.env_every", v["env_every"])]
     if v["start_utc"]:
         out.append(("sim.start_jd", _parse_utc("sim.start_utc", v["start_utc"])))
@@ -117,8 +189,64 @@ def _emit_orbit(v, ctx):
             raise ConfigError("orbit.tle_file", f"{path!r} line {n}: {msg}")
         raise ConfigError("orbit.tle_line2" if msg.lstrip().lower().startswith("line 2") else "orbit.tle_line1", msg)
     ctx.cache["tle"] = (l1, l2)
+    _check_orbit(tle, l1, l2, v, ctx)
     return [("orbit.tle_line1", l1), ("orbit.tle_line2", l2), ("orbit.opsmode", v["opsmode"]),
             ("orbit.sgp4_dt_s", v["sgp4_dt_s"]), ("orbit.frame_dt_s", v["frame_dt_s"])]
+
+
+# SGP4's Earth radius (WGS-72, chl/sgp4.h CHL_SGP4_RE_KM): only to state the perigee height in km; the test
+# itself is SGP4's own (its mean perigee altp_er = a(1 - e) - 1 in Earth radii, from chl_sgp4_init)
+_SGP4_RE_KM = 6378.135
+_SGP4_SHORT = {6: "decayed"}
+ORBIT_CHECK_STEP_MIN = 10.0     # the coarse propagation over the run that catches a decay
+
+
+def _tle_key(ctx, line):
+    """The key (and file line) a TLE problem is reported under: what the user wrote."""
+    if "tle_file" in ctx.cache:
+        path, n1, n2 = ctx.cache["tle_file"]
+        return "orbit.tle_file", f"{path!r} line {n2 if line == 2 else n1}: "
+    return f"orbit.tle_line{line}", ""
+
+
+def _check_orbit(tle_c, l1, l2, v, ctx):
+    """The orbit must stay above the ground for the whole run: the mean perigee a(1 - e) (SGP4's, from the
+    mean motion and eccentricity of line 2) above the Earth's surface, and SGP4 without error from the start
+    to the end of the run, propagated every ORBIT_CHECK_STEP_MIN (the run itself would stop there)."""
+    from classhil.core import SGP4Error, Tle
+    ffi, lib = _core()
+    sat = ffi.new("chl_sgp4_t *")
+    lib.chl_sgp4_init(sat, tle_c, v["opsmode"].encode())
+    if not sat.altp_er > 0:
+        key, where = _tle_key(ctx, 2)
+        raise ConfigError(key, f"{where}the perigee is inside the Earth: perigee altitude "
+                          f"{sat.altp_er * _SGP4_RE_KM:.0f} km (a = {sat.a_er * _SGP4_RE_KM:.0f} km, e = "
+                          f"{tle_c.ecc:.7g}, mean motion {tle_c.mean_motion_revday:g} rev/day); check the eccentricity "
+                          "(columns 27-33, an implied leading decimal point) and the mean motion (columns 53-63)")
+    tle = Tle(l1, l2, opsmode=v["opsmode"])
+    sv = ctx.values["sim"]
+    dur_s = ctx.cache.get("duration", (0.0, ""))[0]
+    t0_min = 0.0
+    if sv["start_utc"]:
+        jd = _parse_utc("sim.start_utc", sv["start_utc"])
+        t0_min = ((jd[0] - tle.epoch_jd1) + (jd[1] - tle.epoch_jd2)) * 1440.0
+    dur_min = dur_s / 60.0
+    t_run = np.append(np.arange(0.0, dur_min, ORBIT_CHECK_STEP_MIN), dur_min)
+    _, _, code = tle.propagate_many(t0_min + t_run)
+    bad = np.flatnonzero(code != 0)
+    if bad.size:
+        c, t_bad = int(code[bad[0]]), float(t_run[bad[0]])
+        why = _SGP4_SHORT.get(c) or str(SGP4Error(c)).split(": ", 1)[-1]
+        key, where = "orbit", ""
+        if "tle_file" in ctx.cache:      # the user gave a file: name it and its lines
+            path, n1, n2 = ctx.cache["tle_file"]
+            key, where = "orbit.tle_file", f"{path!r} lines {n1}-{n2}: "
+        if t_bad == 0.0:
+            raise ConfigError(key, f"{where}SGP4 failed at the start: SGP4 error {c} ({why}) at t = 0.0 min, "
+                              f"{t0_min / 1440.0:.1f} days after the TLE epoch; use a TLE with an epoch nearer "
+                              "sim.start_utc")
+        raise ConfigError(key, f"{where}SGP4 error {c} ({why}) at t = {t_bad:.1f} min; shorten the run or use a "
+                          "newer TLE")
 
 
 ORBIT = register_section(Section("orbit", [

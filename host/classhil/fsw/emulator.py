@@ -86,37 +86,60 @@ class FlightComputer:
         self.records: list[CycleRecord] = []
         self._coil_cmd = [0.0] * len(COIL_ORDER)
         self._coils_on = [False] * len(COIL_ORDER)
+        self._next_event = 0               # the next event of the current cycle (a run may end inside one)
+        self._mags, self._gyros = [], []
+        self._reported = 0                 # records already passed to run_until's on_cycle
 
     # --- one cycle ------------------------------------------------------------------------------
     def run_cycle(self):
+        """Runs the (rest of the) current cycle to its end."""
+        self._run_events(None)
+
+    def _run_events(self, t_stop_s):
+        """Runs the current cycle's events in time order, up to t_stop_s (None: all of them). Returns True
+        when the cycle is complete; otherwise it resumes at the next event on the next call."""
         t0 = self.t_cycle0
-        self.link.advance(t0)              # a state at every cycle start (the cycle plots begin there)
-        mags, gyros = [], []
-        for ev in self.events:
+        if self._next_event == 0:
+            self.link.advance(t0)          # a state at every cycle start (the cycle plots begin there)
+            self._mags, self._gyros = [], []
+        while self._next_event < len(self.events):
+            ev = self.events[self._next_event]
             t = t0 + ev.t_s
+            if t_stop_s is not None and t > t_stop_s + 1e-9:
+                return False
             if ev.kind == "end":
                 break
             self.link.advance(t)
             if ev.kind == "mag":
                 assert not any(self._coils_on), "magnetometer read while a torquer is on"
                 b = laws.above_resolution(self.link.read_mag(ev.index), self.p.mag_resolution_t)
-                mags.append((t, b))
+                self._mags.append((t, b))
             elif ev.kind == "gyro":
                 w = laws.above_resolution(self.link.read_gyro(ev.index), self.p.gyro_resolution_rad_s)
-                gyros.append((t, w))
+                self._gyros.append((t, w))
             elif ev.kind == "control":
-                self._control(t, mags, gyros)
+                self._control(t, self._mags, self._gyros)
             elif ev.kind == "coil_on":
                 self._set(ev.index, True)
             elif ev.kind == "coil_off":
                 self._set(ev.index, False)
+            self._next_event += 1
+        self._next_event = 0
         self.t_cycle0 = t0 + self.p.timing.t_cycle_s
+        return True
 
     def run_until(self, t_end_s, on_cycle=None):
-        while self.t_cycle0 + self.p.timing.t_cycle_s <= t_end_s + 1e-9:
-            self.run_cycle()
-            if on_cycle:
-                on_cycle(self)
+        """Runs cycle after cycle until t_end_s, the last one only as far as t_end_s (its events up to the
+        end of the run: a run shorter than a cycle still switches the coils). on_cycle(self) is called after
+        each cycle, once its control law has run (its record is new)."""
+        while self.t_cycle0 < t_end_s - 1e-9:
+            done = self._run_events(t_end_s)
+            if len(self.records) > self._reported:
+                self._reported = len(self.records)
+                if on_cycle:
+                    on_cycle(self)
+            if not done:
+                break
         self.link.advance(t_end_s)
 
     def _set(self, k, on):

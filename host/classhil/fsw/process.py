@@ -10,8 +10,9 @@
     the run, and exits when classrt stops sending (or at --duration).
 Both read their parameters from the [fsw] section of RUN.toml. Their own frames go to --log (append-only), the
 cycle records to --csv, and a short result to --result (JSON).
-Exit status: 0 done, 130 interrupted (SIGINT/SIGTERM: the run is stopped cleanly), 1 link or run error,
-2 bad configuration.
+Exit status: 0 done, 130 interrupted (SIGINT/SIGTERM: the run is stopped cleanly), 1 link or run error
+(any failure of the flight computer, e.g. its on-board orbit model: one line "classhil.fsw: error: ..." ends
+its stderr and is the result's fsw_error), 2 bad configuration.
 """
 import argparse
 import json
@@ -76,6 +77,23 @@ def _sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
+def _rate(text):
+    v = float(text)
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"--rate {text!r}: must be a finite number > 0")
+    return v
+
+
+def _one_line(e, state):
+    """An exception of the flight computer as one line: what failed, where in simulated time, why."""
+    fc = state["fc"]
+    link = fc.link if fc is not None else state["link"]
+    t = getattr(link, "t", None)
+    where = f" at t = {t:.3f} s" if isinstance(t, (int, float)) else ""
+    text = " ".join(str(e).split()) or "(no message)"
+    return f"the flight computer failed{where}: {type(e).__name__}: {text}"
+
+
 def _parse(argv):
     ap = argparse.ArgumentParser(prog="python -m classhil.fsw", description=__doc__.split("\n")[0])
     where = ap.add_mutually_exclusive_group(required=True)
@@ -86,6 +104,8 @@ def _parse(argv):
     ap.add_argument("--config", required=True, help="the run configuration (TOML)")
     ap.add_argument("--duration", type=float, help="override the run length (s)")
     ap.add_argument("--realtime", action="store_true", help="--connect: follow classrt's real-time clock instead of STEP")
+    ap.add_argument("--rate", type=_rate, help="--connect, lockstep: pace the run at RATE x real time "
+                    "(default: as fast as classrt answers)")
     ap.add_argument("--wait", type=float, default=600.0, help="--serial: seconds to wait for the run to begin "
                     "(the first SENSOR frame; default 600)")
     ap.add_argument("--silence", type=float, default=3.0, help="--serial: the run is over after this many "
@@ -143,7 +163,12 @@ def main(argv=None):
         status, interrupted = 130, True
     except (SessionError, OSError) as e:
         status, error = 1, str(e)
-        print(f"classhil.fsw: {e}", file=sys.stderr)
+        print(f"classhil.fsw: error: {e}", file=sys.stderr)
+    except Exception as e:                            # noqa: BLE001 - any failure becomes a recorded error
+        status, error = 1, _one_line(e, state)
+        import traceback
+        traceback.print_exc()                         # for whoever debugs it; the line below is the record
+        print(f"classhil.fsw: error: {error}", file=sys.stderr)
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C must not cut the clean-up short
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -182,7 +207,10 @@ def _run_tcp(a, rc, host, port, log, on_cycle, state):
     session.start(lockstep=not a.realtime)
     scale = SensorScale(rc.mag_lsb_t, rc.gyro_lsb_rad_s)
     period = rc.values["telemetry"]["state_period_s"]
-    link = (RealtimeLink if a.realtime else ClassrtLink)(session, scale, period)
+    if a.realtime:
+        link = RealtimeLink(session, scale, period)
+    else:
+        link = ClassrtLink(session, scale, period, rate=a.rate)
     fc = state["fc"] = flight_computer(rc, link)
     fc.run_until(rc.duration_s, on_cycle)
 

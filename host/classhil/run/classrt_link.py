@@ -4,6 +4,8 @@ Between events at most `state_period_s` of simulated time passes per STEP, so th
 at least that often (each STEP is answered by a STATE). Coil commands go out as one ACTUATOR frame
 (all six coils), stamped with the current simulation time: classrt applies it from that time on.
 """
+import time
+
 from classhil import protocol as P
 
 from .session import SessionError
@@ -52,22 +54,46 @@ class FcIo:
 
 
 class ClassrtLink(FcIo):
-    def __init__(self, session, scale, state_period_s=1.0, on_step=None):
+    """rate: None runs as fast as classrt answers; R > 0 paces the run at R x real time (a STEP to t is
+    sent only once R x the wall time since the first STEP has reached t: simulation time never runs ahead)."""
+
+    def __init__(self, session, scale, state_period_s=1.0, on_step=None, rate=None):
         self.s, self.scale, self.period_us = session, scale, int(round(state_period_s * 1e6))
         self.t_us = 0
         self.coil = [0.0] * 6
         self.mask = 0
         self.on_step = on_step       # called after every STEP (progress display)
         self.steps = 0
+        self.rate = rate
+        self._wall0 = None
 
     @property
     def t(self):
         return self.t_us * 1e-6
 
+    def _pace(self, t_us):
+        """Wait until R x elapsed wall time reaches t_us, with HEARTBEATs meanwhile (classrt drops a
+        controller that is silent for 3 s, and a slow rate can sleep longer than that)."""
+        now = time.monotonic()
+        if self._wall0 is None:
+            self._wall0 = now - self.t_us * 1e-6 / self.rate
+        due = self._wall0 + t_us * 1e-6 / self.rate
+        while now < due:
+            time.sleep(min(0.25, due - now))
+            self.s.heartbeat_if_due()
+            now = time.monotonic()
+
     def advance(self, t_s):
         target = int(round(t_s * 1e6))
+        if self.steps == 0:
+            # STEP(0) first: classrt answers it with the STATE of t = 0, so the log starts at the initial
+            # state as a real-time one does
+            self.s.step(0)
+            self.steps += 1
         while self.t_us < target:
             nxt = min(target, self.t_us + self.period_us)
+            if self.rate is not None:
+                self._pace(nxt)
             rep = self.s.step(nxt)
             self.t_us = int(rep.t_us)
             self.steps += 1

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from classhil import config
 from classhil.config import ConfigError
+from classhil.config.sim_sections import DURATION_OVERRIDE
 
 from classhil.fsw.emulator import FswParams
 from classhil.fsw.schedule import COIL_AXIS, CycleTiming
@@ -72,16 +73,18 @@ def load_run_config(path, duration_s=None):
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(str(p), f"not valid TOML: {e}") from None
     ctx = config.validate(doc, base_dir=p.parent)
+    if duration_s is not None:
+        # --duration replaces the file's run length; [sim] checks it (range, whole steps) and the orbit is
+        # checked over it, each error naming --duration
+        ctx.cache[DURATION_OVERRIDE] = duration_s
     flat_pairs = config.emit_flat(ctx)
     flat = config.format_flat(flat_pairs)
     v = ctx.values
-    dur = _flat_value(flat, "sim.duration_s") or 0.0
-    if duration_s is not None:
-        dur = float(duration_s)
-        flat = "\n".join(ln for ln in flat.splitlines() if not ln.startswith("sim.duration_s = ")) + \
-            f"\nsim.duration_s = {dur!r}\n"
+    dur, dur_key = ctx.cache["duration"]
     if not dur > 0:
-        raise ConfigError("sim.duration_s", "the run needs a duration > 0 (sim.duration_s, sim.duration_min or --duration)")
+        raise ConfigError(dur_key, f"the run needs a duration > 0 (got {dur / 60.0 if dur_key.endswith('_min') else dur:g}"
+                          f" {'min' if dur_key.endswith('_min') else 's'}; give sim.duration_s, sim.duration_min or "
+                          "--duration)")
     dt = _flat_value(flat, "sim.dt_s")
     tle = (_flat_value(flat, "orbit.tle_line1"), _flat_value(flat, "orbit.tle_line2"))
     start = _flat_value(flat, "sim.start_jd")

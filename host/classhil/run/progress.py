@@ -33,7 +33,8 @@ class Progress:
         n = int(frac * 30)
         wall = max(self._last - self.t_wall0, 1e-9)
         figs = "  ".join(f"{k} {v}" for k, v in figures.items())
-        line = f"\r[{'#' * n}{'.' * (30 - n)}] {frac * 100:5.1f}%  t {t_s / 60:7.1f}/{self.total / 60:.1f} min  " \
+        k, unit = time_unit(self.total)
+        line = f"\r[{'#' * n}{'.' * (30 - n)}] {frac * 100:5.1f}%  t {t_s / k:7.1f}/{self.total / k:.1f} {unit}  " \
                f"x{t_s / wall:6.0f} real time  {figs}"
         if not self.tty:
             self._plain(t_s, line)
@@ -42,10 +43,28 @@ class Progress:
         self.stream.flush()
         self._shown = True
 
+    def finish(self, t_s, figures):
+        """The run completed: a last line at its end time (the periodic lines may have stopped short of
+        100 %), whatever the refresh period."""
+        if not self.enabled:
+            return
+        if not self.tty and self._next_pct <= 100.0:
+            self._next_pct = 0.0           # not printed yet: print it now
+        self.show(t_s, figures)
+
     def done(self):
         if self._shown:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def time_unit(total_s):
+    """Seconds for runs under 10 min, minutes under 10 h, hours above: a 15 s run is not '0.2 min'."""
+    if total_s < 600.0:
+        return 1.0, "s"
+    if total_s < 36000.0:
+        return 60.0, "min"
+    return 3600.0, "h"
 
 
 def key_figures(state, mode=None):

@@ -2,11 +2,15 @@
 
     config.toml     the configuration exactly as given
     config.flat     the canonical flat form uploaded to classrt
-    versions.json   classhil version, git revision, python, platform, classrt version, command line
+    versions.json   classhil version, git revision, python, platform, classrt version, command line,
+                    start time (UTC)
     telemetry.chp   the raw framed telemetry log (append-only, whole frames, flushed as it goes)
     fsw.csv         the flight-computer emulator's cycle log (mode, commanded dipole, estimate)
     summary.json    duration, steps, deadline misses, key results (written at the end)
     plots/          PNG figures (`classhil plot RUN`)
+
+Where: by default runs/<config name>/<UTC start, YYYYmmdd-HHMMSS>/, with runs/<config name>/latest
+linking to the newest. An explicit --out that already holds a run is replaced only with --overwrite.
 """
 import json
 import os
@@ -14,6 +18,7 @@ import platform
 import shutil
 import subprocess
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
 
 import classhil
@@ -21,6 +26,8 @@ from classhil.paths import REPO_ROOT
 
 MARKER = "versions.json"
 LOG_NAME = "telemetry.chp"
+LATEST = "latest"
+STAMP_FORMAT = "%Y%m%d-%H%M%S"
 
 
 def git_revision():
@@ -35,19 +42,87 @@ def git_revision():
         return "unknown"
 
 
-def prepare(out_dir):
-    """Create (or reuse) the run directory. An existing directory is reused only if it is a classhil
-    run directory (it holds versions.json) or empty, so a wrong --out never wipes someone's files."""
+def prepare(out_dir, overwrite=False):
+    """Create the run directory given with --out (or [logging] out_dir). Nothing is ever lost: a
+    directory that already holds a run (versions.json) is replaced only with overwrite=True, and then
+    not if it holds other runs; any other non-empty directory is refused."""
     out = Path(out_dir)
-    if out.exists():
+    if out.exists() or out.is_symlink():
         if not out.is_dir():
             raise ValueError(f"--out {out}: exists and is not a directory")
-        if any(out.iterdir()) and not (out / MARKER).exists():
-            raise ValueError(f"--out {out}: directory exists and is not a classhil run; choose another")
-        for p in out.iterdir():
-            shutil.rmtree(p) if p.is_dir() else p.unlink()
+        if any(out.iterdir()):
+            if not (out / MARKER).exists():
+                raise ValueError(f"--out {out}: directory exists, is not empty and is not a classhil run; "
+                                 "choose another --out")
+            if not overwrite:
+                raise ValueError(f"--out {out}: holds a run from {run_time(out)}; choose another --out "
+                                 "or add --overwrite")
+            nested = [p.name for p in out.iterdir() if p.is_dir() and not p.is_symlink() and (p / MARKER).exists()]
+            if nested:
+                raise ValueError(f"--out {out}: holds other runs too ({', '.join(sorted(nested))}); "
+                                 "--overwrite replaces one run only: choose another --out")
+            for p in out.iterdir():
+                shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+def prepare_default(parent, now=None):
+    """The default run directory: parent/<UTC YYYYmmdd-HHMMSS> (a suffix -2, -3 ... if that second is
+    taken), and parent/latest, a relative symbolic link to it. A run left directly in parent by an
+    earlier classhil (parent itself holds versions.json) is first moved to parent/<its start time>."""
+    parent = Path(parent)
+    if parent.exists() and not parent.is_dir():
+        raise ValueError(f"{parent}: exists and is not a directory (the default run folder of this "
+                         "configuration); give --out")
+    if (parent / MARKER).exists():
+        _move_legacy_run(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    stamp = (now or datetime.now(timezone.utc)).strftime(STAMP_FORMAT)
+    for i in range(1, 1000):
+        out = parent / (stamp if i == 1 else f"{stamp}-{i}")
+        try:
+            out.mkdir()
+            break
+        except FileExistsError:
+            continue
+    else:
+        raise ValueError(f"{parent}: cannot create a new run folder for {stamp}")
+    link = parent / LATEST
+    if link.is_symlink() or not link.exists():
+        tmp = parent / f".{LATEST}.{os.getpid()}"
+        if tmp.is_symlink():
+            tmp.unlink()
+        os.symlink(out.name, tmp)
+        os.replace(tmp, link)          # atomic: `latest` always names a run
+    return out
+
+
+def run_time(out):
+    """When the run in `out` started (UTC), from its versions.json (the file's time for older runs)."""
+    try:
+        t = json.loads((Path(out) / MARKER).read_text()).get("started_utc")
+    except (OSError, ValueError, AttributeError):
+        t = None
+    if isinstance(t, str) and t:
+        return t
+    try:
+        m = (Path(out) / MARKER).stat().st_mtime
+    except OSError:
+        return "an unknown time"
+    return datetime.fromtimestamp(m, timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+
+
+def _move_legacy_run(parent):
+    t = datetime.fromtimestamp((parent / MARKER).stat().st_mtime, timezone.utc)
+    dest = parent / t.strftime(STAMP_FORMAT)
+    while dest.exists():
+        dest = Path(str(dest) + "-old")
+    dest.mkdir()
+    for p in list(parent.iterdir()):
+        if p != dest:
+            os.replace(p, dest / p.name)
+    print(f"classhil run: moved the earlier run in {parent} to {dest}", file=sys.stderr)
 
 
 def write_text_atomic(path, text):
@@ -83,6 +158,7 @@ def write_versions(out, classrt_version="", extra=None):
         "platform": platform.platform(),
         "classrt": classrt_version,
         "command": sys.argv,
+        "started_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
     }
     info.update(extra or {})
     write_json(Path(out) / MARKER, info)

@@ -6,6 +6,7 @@ written, so nothing starts half-way. Ctrl-C (or SIGTERM) stops the run cleanly: 
 the run was interrupted.
 """
 import json
+import math
 import os
 import re
 import shlex
@@ -19,8 +20,8 @@ from classhil.fsw.links import SensorScale, SimLink
 
 from . import rundir, target as tg
 from .configure import load_run_config
-from .progress import Progress, key_figures
-from .session import Session, SessionError, SocketStream
+from .progress import Progress, key_figures, time_unit
+from .session import LinkLost, Session, SessionError, SocketStream
 
 LISTEN_RE = re.compile(r"listening on ([0-9.]+):(\d+)")
 
@@ -30,18 +31,22 @@ def _sigterm(signum, frame):
 
 
 def run(config_path, out=None, lockstep=None, target="local", duration_s=None, quiet=False, plots=True,
-        classrt=None, rate=1.0):
+        classrt=None, rate=None, overwrite=False):
     """lockstep: True, False (real time) or None: lockstep, except real time with hardware on a serial link
-    (an external flight computer or any [[devices]])."""
+    (an external flight computer or any [[devices]]). rate: lockstep only, pace the run at rate x real time
+    (None: as fast as possible). out: the run directory (refused if it holds a run, unless overwrite);
+    default runs/<config name>/<UTC time>, with runs/<config name>/latest linking to it.
+    Raises SessionError (after writing summary.json with "error") if the run failed once started."""
     rc = load_run_config(config_path, duration_s)
     lockstep = _run_mode(rc, lockstep, target)
+    rate = _check_rate(rate, lockstep, target)
     t = tg.Target("inprocess") if target == "inprocess" else tg.parse_target(target)
     exe = classrt or (tg.default_classrt() if t.kind == "local" else "classrt")
     if t.kind == "local" and not (os.path.isfile(exe) and os.access(exe, os.X_OK)):
         raise ValueError(f"classrt not found at {exe} (build it: make -C rt_core, or give --classrt PATH)")
     _check_devices(rc, t)
-    out = Path(out or rc.values["logging"]["out_dir"] or Path("runs") / rc.path.stem)
-    out = rundir.prepare(out)
+    out = out or rc.values["logging"]["out_dir"]
+    out = rundir.prepare(out, overwrite) if out else rundir.prepare_default(Path("runs") / rc.path.stem)
     (out / "config.toml").write_text(rc.text)
     rundir.write_text_atomic(out / "config.flat", rc.flat)
     rundir.write_versions(out, classrt_version=_classrt_version(exe, t), extra={"target": target,
@@ -49,67 +54,178 @@ def run(config_path, out=None, lockstep=None, target="local", duration_s=None, q
     log = rundir.AppendLog(out / rundir.LOG_NAME)
     prog = Progress(rc.duration_s, rc.values["telemetry"]["progress_period_s"], enabled=not quiet)
     summary = {"config": str(rc.path), "target": target, "lockstep": lockstep, "duration_requested_s": rc.duration_s,
-               "fsw": rc.fsw_kind, "fsw_cycle_s": rc.values["fsw"]["t_cycle_s"], "interrupted": False}
-    old = signal.signal(signal.SIGTERM, _sigterm)
+               "fsw": rc.fsw_kind, "fsw_cycle_s": rc.values["fsw"]["t_cycle_s"], "interrupted": False,
+               "rate": rate}
+    old_int, old_term = signal.getsignal(signal.SIGINT), signal.signal(signal.SIGTERM, _sigterm)
     wall0 = time.monotonic()
-    proc = session = fsw_proc = None
+    ctx = {"proc": None, "session": None, "fsw_proc": None}
     try:
-        if t.kind == "inprocess":
-            summary.update(_run_inprocess(rc, out, log, prog))
-        else:
-            proc, host, port = _start_classrt(t, exe, out, lockstep)
-            if t.kind == "ssh":
-                summary["remote"] = {"host": t.dest, "dir": proc.remote_dir, "pid": proc.remote_pid}
-            _upload(host, port, rc, log)
-            if rc.fsw_kind == "emulator":
-                session = _observer(host, port, log)
-                fsw_proc = _start_emulator(rc, out, host, port, lockstep, duration_s)
-                _watch(rc, session, fsw_proc, prog, out)
-            else:
-                session = _controller(host, port, log)
-                _drive(rc, session, lockstep, rate, prog)
-    except KeyboardInterrupt:
+        try:
+            _execute(rc, t, exe, out, log, prog, lockstep, rate, duration_s, summary, ctx)
+        except KeyboardInterrupt:
+            summary["interrupted"] = True
+            print("\nclasshil run: interrupted; stopping the run and keeping the log", file=sys.stderr)
+        except SessionError as e:
+            summary["error"] = str(e)
+        except Exception as e:                    # noqa: BLE001 - whatever failed, the run is recorded
+            summary["error"] = _unexpected(e, out)
+    except KeyboardInterrupt:                     # a second Ctrl-C while the first was being handled
         summary["interrupted"] = True
-        print("\nclasshil run: interrupted; stopping the run and keeping the log", file=sys.stderr)
-    except SessionError as e:
-        summary["error"] = str(e)
-        print(f"\nclasshil run: {e}", file=sys.stderr)
-    finally:
+    # a second Ctrl-C (or a TERM) must not cut the clean-up short: no summary would be written
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
         prog.done()
         try:
-            if fsw_proc is not None:
-                summary["fsw_exit"] = _stop_emulator(fsw_proc, interrupt=summary["interrupted"] or "error" in summary)
-            if session is not None:
-                if rc.fsw_kind != "emulator":
-                    session.stop()
-                session.close()
-            if proc is not None:
-                summary["classrt_exit"] = proc.stop()
-                if t.kind == "ssh":
-                    _fetch_remote(proc, t, out)
-        finally:
-            log.close()
-            signal.signal(signal.SIGTERM, old)
-    wall = time.monotonic() - wall0
-    if (out / "fsw_result.json").exists():
-        summary.update(json.loads((out / "fsw_result.json").read_text()))
-    if summary.get("fsw_error") and "error" not in summary:
-        summary["error"] = summary["fsw_error"]
-    if summary.get("fsw_interrupted"):
-        summary["interrupted"] = True
-    summary.update(_results(out, wall, session))
-    rundir.write_json(out / "summary.json", summary)
+            _clean_up(rc, t, out, log, summary, ctx)
+        except Exception as e:                    # noqa: BLE001 - the summary is still written
+            summary["cleanup_error"] = _unexpected(e, out)
+        wall = time.monotonic() - wall0
+        if (out / "fsw_result.json").exists():
+            summary.update(_fsw_result(out / "fsw_result.json"))
+        if summary.get("fsw_interrupted"):
+            summary["interrupted"] = True
+        _diagnose(summary, out)
+        summary.update(_results(out, wall, ctx["session"]))
+        rundir.write_json(out / "summary.json", summary)
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
     _print_summary(out, summary)
     if plots and rc.values["logging"]["plots"] and summary.get("states", 0) >= 2:
         from classhil.plot.figures import plot_run
         paths = plot_run(out)
         print(f"plots: {out / 'plots'} ({len(paths)} PNG figures)")
-    if rc.values["logging"]["export"]:
+    if rc.values["logging"]["export"] and summary.get("states", 0) > 0:
         from classhil.log.export import export_run
         print(f"table: {export_run(out, rc.values['logging']['export'])}")
     if "error" in summary:
         raise SessionError(summary["error"])
     return summary
+
+
+def _execute(rc, t, exe, out, log, prog, lockstep, rate, duration_s, summary, ctx):
+    """Start classrt (and the emulator), run to the end; the processes go into ctx for the clean-up, what
+    is known goes into summary as soon as it is known (an interrupted run keeps it)."""
+    if t.kind == "inprocess":
+        summary.update(_run_inprocess(rc, out, log, prog))
+        return
+    proc, host, port = _start_classrt(t, exe, out, lockstep, ctx)
+    if t.kind == "ssh":
+        summary["remote"] = {"host": t.dest, "dir": proc.remote_dir, "pid": proc.remote_pid}
+    _upload(host, port, rc, log)
+    if rc.fsw_kind == "emulator":
+        session = ctx["session"] = _observer(host, port, log)
+        fsw_proc = ctx["fsw_proc"] = _start_emulator(rc, out, host, port, lockstep, duration_s, rate)
+        _watch(rc, session, fsw_proc, prog, out)
+        mode = _Tail(out / "fsw.csv").mode()
+    else:
+        session = ctx["session"] = _controller(host, port, log)
+        _drive(rc, session, lockstep, rate, prog)
+        mode = None
+    st = session.state()
+    if st is not None and st.time_us * 1e-6 >= rc.duration_s - 1e-6:
+        prog.finish(st.time_us * 1e-6, key_figures(st, mode))     # the 100 % line
+
+
+def _clean_up(rc, t, out, log, summary, ctx):
+    """Stop the emulator, then classrt (each step even if an earlier one failed), close the log."""
+    proc, session, fsw_proc = ctx["proc"], ctx["session"], ctx["fsw_proc"]
+    try:
+        if fsw_proc is not None:
+            summary["fsw_exit"] = _stop_emulator(fsw_proc, interrupt=summary["interrupted"] or "error" in summary)
+        if session is not None:
+            if rc.fsw_kind != "emulator":
+                session.stop()
+            session.close()
+        if proc is not None:
+            summary["classrt_exit"] = proc.stop()
+            if t.kind == "ssh":
+                _fetch_remote(proc, t, out)
+    finally:
+        log.close()
+
+
+def _check_rate(rate, lockstep, target):
+    """--rate: lockstep runs only, a finite factor > 0; real time is the wall clock (rate 1)."""
+    if rate is None:
+        return None
+    try:
+        r = float(rate)
+    except (TypeError, ValueError):
+        raise ValueError(f"--rate {rate!r}: give a real-time factor, a number > 0") from None
+    if not (math.isfinite(r) and r > 0):
+        raise ValueError(f"--rate {rate!r}: must be a finite number > 0 (a factor of real time)")
+    if not lockstep:
+        if r != 1.0:
+            raise ValueError(f"--rate {r:g}: a real-time run goes at wall-clock speed (classrt's clock is the wall "
+                             "clock, and hardware in the loop runs at its own speed); --rate paces lockstep runs only")
+        return None
+    if target == "inprocess":
+        raise ValueError("--rate: the in-process loop (--target inprocess) is not paced; use --target local")
+    return r
+
+
+def _fsw_result(path):
+    try:
+        res = json.loads(path.read_text())
+        return res if isinstance(res, dict) else {}
+    except (OSError, ValueError):
+        return {"fsw_error": f"{path}: unreadable result"}
+
+
+def _unexpected(e, out):
+    """A failure that is not a session error: one line for the user, the traceback kept in the run folder."""
+    import traceback
+    path = out / "host_error.log"
+    try:
+        path.write_text("".join(traceback.format_exception(e)))
+        where = f" (traceback in {path})"
+    except OSError:
+        where = ""
+    return f"{type(e).__name__}: {' '.join(str(e).split())}{where}"
+
+
+def _exit_text(code):
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = "?"
+        return f"was killed by signal {-code} ({name})"
+    return f"exited with status {code}"
+
+
+def _last_line(path):
+    try:
+        lines = [ln.strip() for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""
+
+
+def _diagnose(summary, out):
+    """Name what ended a run that was not interrupted: classrt or the emulator dying (a nonzero exit status
+    or a signal) is an error even when the connection merely closed. The root cause comes first."""
+    if summary.get("interrupted"):
+        return
+    parts = []
+    host_err = summary.get("error")
+    crt = summary.get("classrt_exit")
+    if crt not in (None, 0) and not (host_err or "").startswith("classrt exited"):
+        parts.append(f"classrt {_exit_text(crt)} (see {out / 'classrt.log'})")
+    fsw = summary.get("fsw_exit")
+    why = summary.get("fsw_error")
+    if fsw not in (None, 0):
+        why = why or _last_line(out / "fsw.log")
+        parts.append(f"the flight-computer emulator {_exit_text(fsw)}: " +
+                     (why.removeprefix("classhil.fsw: error: ") if why else f"no message (see {out / 'fsw.log'})"))
+    elif why:
+        parts.append(f"the flight-computer emulator: {why}")
+    if host_err and not any(host_err in p for p in parts):
+        parts.append(host_err)
+    if parts:
+        summary["error"] = "; ".join(parts)
 
 
 # --------------------------------------------------------------------------- classrt
@@ -169,21 +285,24 @@ def _classrt_version(exe, t):
         return ""
 
 
-def _start_classrt(t, exe, out, lockstep):
-    """classrt here or over ssh; returns the process and the TCP endpoint this machine reaches it at."""
+def _start_classrt(t, exe, out, lockstep, ctx):
+    """classrt here or over ssh; returns the process and the TCP endpoint this machine reaches it at.
+    The process goes into ctx as soon as it exists, so the clean-up stops it and records its exit."""
     args = ["--port", "0"] + (["--lockstep"] if lockstep else ["--wait-start"])
     if t.kind == "local":
-        proc = tg.LocalProcess([exe, *args, "--log", str(out / "classrt.chp")], out / "classrt.log")
+        proc = ctx["proc"] = tg.LocalProcess([exe, *args, "--log", str(out / "classrt.chp")], out / "classrt.log")
         host, port = _wait_listening(proc.lines, proc, out)
         return proc, host, port
     rdir = tg.remote_mktemp(t)
     proc = tg.RemoteProcess(t, [exe, *args, "--log", f"{rdir}/classrt.chp"], out / "classrt.log", remote_dir=rdir)
     try:
         _, rport = _wait_listening(proc.lines, proc, out)
-        return proc, "127.0.0.1", proc.open_forward(rport)
-    except (SessionError, ValueError, KeyboardInterrupt):
+        forward = proc.open_forward(rport)
+    except BaseException:
         proc.stop()
         raise
+    ctx["proc"] = proc
+    return proc, "127.0.0.1", forward
 
 
 def _upload(host, port, rc, log):
@@ -208,13 +327,15 @@ def _controller(host, port, log):
     return s
 
 
-def _start_emulator(rc, out, host, port, lockstep, duration_s):
+def _start_emulator(rc, out, host, port, lockstep, duration_s, rate=None):
     argv = [sys.executable, "-m", "classhil.fsw", "--connect", f"{host}:{port}", "--config", str(rc.path),
             "--csv", str(out / "fsw.csv"), "--log", str(out / "fsw.chp"), "--result", str(out / "fsw_result.json")]
     if duration_s is not None:
         argv += ["--duration", repr(float(duration_s))]
     if not lockstep:
         argv.append("--realtime")
+    elif rate is not None:
+        argv += ["--rate", repr(float(rate))]      # the emulator drives the STEPs: it paces them
     err = open(out / "fsw.log", "wb")
     try:
         # its own session: a terminal's Ctrl-C reaches the host, which stops the emulator in order
@@ -243,20 +364,19 @@ def _stop_emulator(p, interrupt, timeout_s=15.0):
 
 
 def _watch(rc, session, fsw_proc, prog, out):
-    """Log what classrt publishes until the run ends (the emulator stops it, classrt then exits)."""
+    """Log what classrt publishes until the run ends (the emulator stops it, classrt then exits). Whether
+    it ended well is decided afterwards from the exit status of both processes (_diagnose)."""
     csv_tail = _Tail(out / "fsw.csv")
     quiet_since = None
     while True:
         try:
             session.wait_for(["STATE"], 0.5, "telemetry")
             quiet_since = None
-        except SessionError as e:
-            if "closed" in str(e):
-                return                          # classrt exited after the emulator's STOP
+        except LinkLost:
+            return                              # classrt exited: after the emulator's STOP, or it died
+        except SessionError:
             if fsw_proc.poll() is not None and fsw_proc.returncode != 0:
-                why = (out / "fsw.log").read_text(errors="replace").strip().splitlines()
-                raise SessionError(f"the flight-computer emulator exited ({fsw_proc.returncode}): "
-                                   f"{why[-1] if why else 'see fsw.log'}") from None
+                return                          # the emulator died: nothing drives the run any more
             if fsw_proc.poll() is not None:     # finished, but classrt did not close: do not wait forever
                 quiet_since = quiet_since or time.monotonic()
                 if time.monotonic() - quiet_since > 3.0:
@@ -308,7 +428,7 @@ def _fetch_remote(proc, t, out):
 def _drive(rc, session, lockstep, rate, prog):
     """No emulator (open loop, or an external flight computer on a serial link): the host is the controller."""
     from .classrt_link import ClassrtLink, RealtimeLink
-    session.start(lockstep=lockstep, rate=rate)
+    session.start(lockstep=lockstep)          # classrt: rate 1 (real time is the wall clock); lockstep pacing is ours
 
     def on_step(link):
         if prog.due():
@@ -316,8 +436,9 @@ def _drive(rc, session, lockstep, rate, prog):
             if st is not None:
                 prog.show(link.t, key_figures(st))
     cls = ClassrtLink if lockstep else RealtimeLink
+    extra = {"rate": rate} if lockstep else {}
     cls(session, SensorScale(rc.mag_lsb_t, rc.gyro_lsb_rad_s), rc.values["telemetry"]["state_period_s"],
-        on_step=on_step).advance(rc.duration_s)
+        on_step=on_step, **extra).advance(rc.duration_s)
 
 
 def _run_inprocess(rc, out, log, prog):
@@ -330,6 +451,7 @@ def _run_inprocess(rc, out, log, prog):
                    state_period_s=rc.values["telemetry"]["state_period_s"])
     if rc.fsw_kind != "emulator":
         link.advance(rc.duration_s)
+        prog.finish(sim.time, key_figures(state_message(sim, 0)))
         return {}
     fc = flight_computer(rc, link)
     csv = FswCsv(out / "fsw.csv")
@@ -343,6 +465,7 @@ def _run_inprocess(rc, out, log, prog):
         fc.run_until(rc.duration_s, on_cycle)
     finally:
         csv.close()
+    prog.finish(sim.time, key_figures(state_message(sim, 0), fc.records[-1].mode if fc.records else None))
     return result_of(fc)
 
 
@@ -351,7 +474,7 @@ def _results(out, wall, session):
     from classhil.log.reader import read_states
     cols, events = read_states(out)
     t = cols["time_s"]
-    res = {"wall_s": round(wall, 3), "states": int(len(t))}
+    res = {"wall_s": float(f"{wall:.4g}") if wall < 1.0 else round(wall, 3), "states": int(len(t))}
     if len(t) == 0:
         return res
     sim_s = float(t[-1])          # simulation time starts at 0
@@ -390,13 +513,20 @@ def _settled(t, x, limit):
 def _print_summary(out, s):
     print(f"run: {out}")
     if "duration_s" in s:
-        print(f"  simulated {s['duration_s'] / 60:.1f} min in {s['wall_s']:.1f} s wall: real-time factor "
-              f"x{s['real_time_factor']:g}; {s['steps']} steps, {s['deadline_misses']} deadline misses")
+        k, unit = time_unit(s["duration_s"])
+        rtf = "n/a" if s["real_time_factor"] is None else f"x{s['real_time_factor']:g}"
+        print(f"  simulated {s['duration_s'] / k:.1f} {unit} in {_sig3(s['wall_s'])} s wall: real-time factor "
+              f"{rtf}; {s['steps']} steps, {s['deadline_misses']} deadline misses")
         print(f"  |omega| {s['rate_start_deg_s']:.3f} -> {s['rate_end_deg_s']:.3f} deg/s (below 0.2 deg/s from "
               f"{_fmt_min(s['rate_below_0p2_deg_s_from_min'])}); antenna to nadir {s['pointing_error_start_deg']:.1f} -> "
               f"{s['pointing_error_end_deg']:.1f} deg (within 6 deg from {_fmt_min(s['pointing_within_6_deg_from_min'])})")
     if s.get("interrupted"):
         print("  interrupted: the log holds everything up to the stop")
+
+
+def _sig3(x):
+    """Three significant digits (0.0580, 1.25, 12.4), whole numbers from 100 on."""
+    return f"{x:.0f}" if x >= 99.95 else f"{x:#.3g}"
 
 
 def _fmt_min(m):

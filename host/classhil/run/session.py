@@ -23,6 +23,10 @@ class SessionError(RuntimeError):
     pass
 
 
+class LinkLost(SessionError):
+    """The connection to classrt is gone (closed or reset): classrt exited, or was killed."""
+
+
 def frame_id(raw):
     """Message id of a COBS frame without decoding it (ids are never 0, so the first COBS block
     starts with the id); 0 if it cannot be told."""
@@ -38,7 +42,10 @@ class SocketStream:
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
     def send(self, data):
-        self.sock.sendall(data)
+        try:
+            self.sock.sendall(data)
+        except OSError as e:           # classrt gone (reset, broken pipe): a session error, not a crash
+            raise LinkLost(f"the connection to classrt was lost ({e.strerror or e})") from e
 
     def recv(self, timeout_s):
         self.sock.settimeout(timeout_s)
@@ -46,8 +53,10 @@ class SocketStream:
             data = self.sock.recv(1 << 16)
         except socket.timeout:
             return None
+        except OSError as e:
+            raise LinkLost(f"the connection to classrt was lost ({e.strerror or e})") from e
         if not data:
-            raise SessionError("classrt closed the connection")
+            raise LinkLost("classrt closed the connection")
         return data
 
     def close(self):
@@ -75,6 +84,9 @@ class SerialStream:
             raise SessionError(f"cannot open serial port {path} at {baud} baud: {why}") from e
         self.path, self.baud = path, int(baud)
         self._serial = serial
+        # a delimiter first: whatever the line carried before (noise at power-up, half a frame from an earlier
+        # session) ends here at the far end's decoder, so our first frame is not taken as its tail
+        self.send(b"\x00")
 
     def send(self, data):
         try:
@@ -259,7 +271,7 @@ class Session:
     def stop(self):
         try:
             self.send(P.STOP(reason=0))
-        except OSError:
+        except (OSError, SessionError):     # classrt already gone: nothing to stop
             pass
 
     def close(self):

@@ -137,7 +137,9 @@ def _killpg(proc, sig):
 
 
 class RemoteProcess:
-    """classrt started over ssh; its TCP port is then reached through `ssh -W` (stdio forwarding)."""
+    """classrt started over ssh, listening on the remote loopback; its TCP port is then reached through an
+    `ssh -L` port forward (open_forward): a port on this machine's 127.0.0.1 only, tunnelled to classrt's
+    port on the remote 127.0.0.1, so nothing listens on either machine's network interface."""
 
     def __init__(self, target: Target, argv, log_path, remote_dir):
         self.t, self.remote_dir = target, remote_dir
