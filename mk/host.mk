@@ -3,7 +3,7 @@
 .PHONY: run-pointing host-test
 # The Earth-pointing example (paper Figures 11-13), as `make run` does the de-tumbling one.
 run-pointing: setup
-	@$(VENV)/bin/classhil run examples/capsat_pointing.toml --lockstep --out runs/capsat_pointing
+	@$(VENV)/bin/classhil run examples/capsat_pointing.toml --lockstep --out runs/demo/capsat_pointing --overwrite
 # Only the host's tests (about two minutes: two closed-loop runs through classrt, an ssh run).
 host-test: setup
 	@$(PY) -m pytest -q host/tests tests/test_e2e_capsat.py tests/test_e2e_remote.py
