@@ -17,18 +17,8 @@ from classhil.log.reader import read_states
 from classhil.paths import EXAMPLES_DIR, REPO_ROOT
 from classhil.run.rundir import AppendLog
 
-
-def processes_with(marker):
-    """PIDs whose command line mentions marker (a unique temporary path)."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if marker in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
-                    out.append(int(d.name))
-            except OSError:
-                pass
-    return [p for p in out if p != os.getpid()]
+sys.path.insert(0, os.path.dirname(__file__))
+from proc_util import processes_with  # noqa: E402
 
 
 def _state(t_us, q=(1.0, 0, 0, 0), w=0.01):

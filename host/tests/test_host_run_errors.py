@@ -23,20 +23,10 @@ from classhil.run import rundir
 from classhil.run.progress import Progress
 from classhil.run.session import SessionError
 
+sys.path.insert(0, os.path.dirname(__file__))
+from proc_util import processes_with  # noqa: E402
+
 DETUMBLE = EXAMPLES_DIR / "capsat_detumble.toml"
-
-
-def processes_with(marker):
-    """PIDs whose command line mentions marker (a unique temporary path)."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                if marker in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
-                    out.append(int(d.name))
-            except OSError:
-                pass
-    return [p for p in out if p != os.getpid()]
 
 
 def _cli(*args, timeout=120):
