@@ -181,11 +181,7 @@ def _python_rows(data):
     rows, events = [], []
     for m in dec.feed(data):
         if isinstance(m, P.STATE):
-            row = [m.time_us, m.seq]
-            for f in m.SPEC.fields:
-                v = getattr(m, f.name)
-                row.extend(v) if f.is_array else row.append(v)
-            rows.append(row)
+            rows.append(state_scan.state_row(m))
         elif isinstance(m, P.EVENT):
             events.append(m)
     return np.array(rows, dtype=np.float64).reshape(len(rows), state_scan.row_len()), events, dec.counters.as_dict()

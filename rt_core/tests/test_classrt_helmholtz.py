@@ -101,10 +101,7 @@ def test_setpoint_is_the_body_field_in_cage_axes_and_the_calibration_is_uploaded
         pty.pump(0.3)
         assert not [m for m in pty.got if isinstance(m, HELLO)]
         # hang-up: the port comes back (another pty behind the same path): again
-        old, pty = pty, Pty()
-        link.unlink()
-        link.symlink_to(pty.path)
-        old.close()
+        pty = pty.replace_behind(link)
         check_cal(pty.take(is_cal, 1, timeout=8)[0])
         c.send(STOP(reason=0))
         assert rt.wait(10) == 0

@@ -91,6 +91,15 @@ class Pty:
     def write(self, msg):
         os.write(self.m, encode_frame(msg))
 
+    def replace_behind(self, link):
+        """A hang-up and a new device on the same path: a new pty behind the symlink `link` (what classrt
+        opened), then this one closed. Returns the new one."""
+        new = Pty()
+        link.unlink()
+        link.symlink_to(new.path)
+        self.close()
+        return new
+
     def close(self):
         for fd in (self.m, self.s):
             try:
@@ -185,11 +194,7 @@ def test_emulator_gets_its_model_and_faults_at_open_after_hello_and_after_reopen
         assert not [m for m in c.drain(0.2) if isinstance(m, SENSOR)], "the controller is not a flight computer"
 
         # hang-up: the port goes away and comes back (another pty behind the same path): configured again
-        old = pty
-        pty = Pty()
-        link.unlink()
-        link.symlink_to(pty.path)
-        old.close()
+        pty = pty.replace_behind(link)
         back = pty.take(is_cfg_or_fault, 1 + len(WANT_FAULTS), timeout=8)
         check_config(back[0])
         check_faults(back[1:], FIRST_SET + [4])

@@ -98,6 +98,15 @@ def scan(path, columns=None):
     return ScanResult(pieces, events, counters)
 
 
+def state_row(m):
+    """One STATE message as a row of the scanner's table: time_us, seq, then every field in spec order."""
+    row = [m.time_us, m.seq]
+    for fl in m.SPEC.fields:
+        v = getattr(m, fl.name)
+        row.extend(v) if fl.is_array else row.append(v)
+    return row
+
+
 def scan_python(path):
     """The same table from the Python codec (every STATE decoded into a message object): the reference."""
     from classhil import protocol
@@ -108,11 +117,7 @@ def scan_python(path):
         while data := f.read(READ_CHUNK):
             for m in dec.feed(data):
                 if isinstance(m, protocol.STATE):
-                    row = [m.time_us, m.seq]
-                    for fl in m.SPEC.fields:
-                        v = getattr(m, fl.name)
-                        row.extend(v) if fl.is_array else row.append(v)
-                    rows.append(row)
+                    rows.append(state_row(m))
                 elif isinstance(m, protocol.EVENT):
                     events.append(m)
     table = np.array(rows, dtype=np.float64).reshape(len(rows), row_len())
